@@ -1,0 +1,95 @@
+"""A 6-axis arm: its DH chain, joint ranges and speed limits, with FK, Jacobian and exact IK."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..kinematics import branches
+from ..kinematics.dh import DHChain
+from ..kinematics.ik_spherical import check_layout, ik_all
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint range (rad) and maximum speed (rad/s), arrays of shape (n,)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    max_speed: np.ndarray
+
+    @classmethod
+    def from_deg(cls, ranges_deg: list[tuple[float, float]], speeds_deg_s: list[float]
+                 ) -> "JointLimits":
+        r = np.deg2rad(np.asarray(ranges_deg, dtype=float))
+        return cls(lower=r[:, 0], upper=r[:, 1], max_speed=np.deg2rad(speeds_deg_s))
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A serial arm model; poses are flange frames in the arm's base frame (metres, radians)."""
+
+    name: str
+    chain: DHChain
+    limits: JointLimits
+    description: str = ""
+    #: weights of the joint-motion distance used to rank IK solutions (default 1 / max speed:
+    #: the distance then approximates the time each joint needs)
+    ik_weights: np.ndarray | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        check_layout(self.chain)
+
+    @property
+    def n(self) -> int:
+        return self.chain.n
+
+    @property
+    def weights(self) -> np.ndarray:
+        return self.ik_weights if self.ik_weights is not None else 1.0 / self.limits.max_speed
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Flange pose(s): q (..., 6) rad -> (..., 4, 4) in the base frame, metres."""
+        return self.chain.fk(q)
+
+    def jacobian(self, q: np.ndarray, tool: np.ndarray | None = None) -> np.ndarray:
+        """Geometric Jacobian (..., 6, 6) of a flange-fixed point (``tool`` in flange frame, m)."""
+        return self.chain.jacobian(q, tool)
+
+    def in_range(self, q: np.ndarray) -> np.ndarray:
+        """True where q (..., 6) lies within the joint ranges."""
+        return branches.in_range(q, self.limits.lower, self.limits.upper)
+
+    def ik_branches(self, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """The 8 closed-form branches of poses T (..., 4, 4): q (..., 8, 6) in (-pi, pi], reachable mask."""
+        return ik_all(self.chain, T, theta4_ref)
+
+    def ik(self, T: np.ndarray, q_ref: np.ndarray | None = None) -> np.ndarray:
+        """Every in-range joint vector reaching the single pose T (4, 4): (k, 6), k may be 0.
+
+        Includes the +-2pi twins of joints whose range exceeds 360 deg. Sorted by weighted
+        distance to ``q_ref`` when given (nearest first). At a wrist singularity theta4 is taken
+        from ``q_ref`` (0 without it).
+        """
+        T = np.asarray(T, dtype=float)
+        if T.shape != (4, 4):
+            raise ValueError(f"ik takes one 4x4 pose, got shape {T.shape}")
+        t4 = 0.0 if q_ref is None else float(q_ref[3])
+        q, reach = ik_all(self.chain, T, t4)
+        lo, hi = self.limits.lower, self.limits.upper
+        sols = branches.expand_twins(q[reach], lo, hi)
+        sols = branches.unique_rows(sols)
+        if q_ref is not None and len(sols):
+            d = np.sum(self.weights * np.abs(sols - np.asarray(q_ref, dtype=float)), axis=-1)
+            sols = sols[np.argsort(d, kind="stable")]
+        return sols
+
+    def track(self, T: np.ndarray, q_start: np.ndarray) -> branches.TrackResult:
+        """Continuous joint path through poses T (N, 4, 4), starting nearest to q_start (6,)."""
+        T = np.asarray(T, dtype=float)
+        q_start = np.asarray(q_start, dtype=float)
+        # theta4 at a wrist singularity: hold the start value (tracking then keeps it continuous)
+        q, reach = ik_all(self.chain, T, q_start[3])
+        return branches.track(q, reach, q_start, self.weights, self.limits.lower,
+                              self.limits.upper)
