@@ -82,25 +82,32 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     ``solutions`` (N, m, n) and ``valid`` (N, m) are the closed-form branches of each sample;
     twins are taken per joint as the nearest in-range value, so a joint never wraps through
     +-180 deg when its range allows it to continue. Where no solution is valid the previous joints
-    are held and ``ok`` is False.
+    are held and ``ok`` is False. ``q_start`` (n,) gives one track; (C, n) gives C tracks at once
+    (every TrackResult field then has a leading axis C).
     """
+    q_start = np.asarray(q_start, dtype=float)
+    single = q_start.ndim == 1
+    prev = np.atleast_2d(q_start)                      # (C, n)
+    C = prev.shape[0]
     N, m, n = solutions.shape
-    q = np.empty((N, n))
-    branch = np.full(N, -1)
-    ok = np.zeros(N, dtype=bool)
-    step = np.zeros(N)
-    prev = np.asarray(q_start, dtype=float)
+    q = np.empty((C, N, n))
+    branch = np.full((C, N), -1)
+    ok = np.zeros((C, N), dtype=bool)
+    step = np.zeros((C, N))
+    rows = np.arange(C)
     for i in range(N):
-        cand = nearest_twin(solutions[i], prev, lower, upper)
-        good = valid[i] & in_range(cand, lower, upper)
-        if not np.any(good):
-            q[i] = prev
-            continue
-        cost = np.where(good, np.sum(weights * np.abs(cand - prev), axis=-1), np.inf)
-        b = int(np.argmin(cost))
-        q[i] = cand[b]
-        branch[i] = b
-        ok[i] = True
-        step[i] = np.max(np.abs(cand[b] - prev)) if i else 0.0
-        prev = q[i]
+        cand = nearest_twin(solutions[i][None, :, :], prev[:, None, :], lower, upper)  # (C, m, n)
+        good = valid[i][None, :] & in_range(cand, lower, upper)
+        cost = np.where(good, np.sum(weights * np.abs(cand - prev[:, None, :]), axis=-1), np.inf)
+        b = np.argmin(cost, axis=1)
+        found = np.isfinite(cost[rows, b])
+        new = np.where(found[:, None], cand[rows, b], prev)
+        q[:, i] = new
+        branch[:, i] = np.where(found, b, -1)
+        ok[:, i] = found
+        if i:
+            step[:, i] = np.max(np.abs(new - prev), axis=-1)
+        prev = new
+    if single:
+        return TrackResult(q=q[0], branch=branch[0], ok=ok[0], max_step=step[0])
     return TrackResult(q=q, branch=branch, ok=ok, max_step=step)

@@ -86,10 +86,13 @@ class Arm:
         return sols
 
     def track(self, T: np.ndarray, q_start: np.ndarray) -> branches.TrackResult:
-        """Continuous joint path through poses T (N, 4, 4), starting nearest to q_start (6,)."""
+        """Continuous joint path through poses T (N, 4, 4), starting nearest to q_start.
+
+        q_start (6,) gives one track, (C, 6) C tracks at once (see branches.track).
+        """
         T = np.asarray(T, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
         # theta4 at a wrist singularity: hold the start value (tracking then keeps it continuous)
-        q, reach = ik_all(self.chain, T, q_start[3])
+        q, reach = ik_all(self.chain, T, np.atleast_2d(q_start)[0, 3])
         return branches.track(q, reach, q_start, self.weights, self.limits.lower,
                               self.limits.upper)

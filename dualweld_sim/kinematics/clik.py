@@ -1,0 +1,491 @@
+"""Closed-loop inverse kinematics of the redundant robot + positioner chain (My et al., eq. 13).
+
+Joint order: ``q = [J1..J6, P]`` -- the robot's six joints, then the positioner angle (Table I's
+q7; the paper's text numbers the positioner first, its table last: we follow the table). All
+tasks live in the positioner table frame W (x along the positioner axis), metres and radians.
+
+Two laws:
+
+* :func:`paper_law` -- eq. (13) as published: position-only 3x7 Jacobian, plain pseudo-inverse
+  ``J+ = J^T (J J^T)^-1``, ``Kp = 100`` on every axis, explicit Euler at a fixed step (1 ms by
+  default, as a Simulink fixed-step solver would), ``qdot_0 = 0`` by default.
+* :func:`our_law` -- the default: a 5-D task (torch tip position + torch axis direction, roll about
+  the axis free) solved to convergence at every path sample by damped (adaptive) Newton
+  iterations, with two null-space objectives: downhand (the seam normal in world points up, which
+  the positioner angle achieves) as a secondary task, and joint-limit avoidance in what is left.
+  Because every sample is converged to 1e-9 m / 1e-9 rad, the path error does not depend on the
+  sampling step, and there is no Kp: a CLIK gain only shapes how an error decays, and ours does
+  not survive the sample.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import IKFailed
+from ..robots.fdv8 import RedundantCell
+
+log = logging.getLogger(__name__)
+
+WORLD_UP = np.array([0.0, 0.0, 1.0])
+
+
+class ClikNotConverged(IKFailed):
+    """A path sample whose Newton correction did not reach the tolerance.
+
+    Carries (besides ``target``, ``best_q``, ``residual`` of :class:`IKFailed`) the sample time
+    ``t`` (s), its index ``sample``, and ``history``: the residual norm after every iteration.
+    """
+
+    def __init__(self, message: str, *, t: float, sample: int, target: np.ndarray,
+                 best_q: np.ndarray, residual: float, history: np.ndarray):
+        super().__init__(message, target=target, best_q=best_q, residual=residual)
+        self.t = t
+        self.sample = sample
+        self.history = history
+
+
+# ---------------------------------------------------------------------------------------------
+# The path: eq. (14), fixed on the workpiece, in W
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Helix:
+    """Eq. (14): ``x = feed t + x0, y = r sin(omega t), z = r cos(omega t)`` in W (m, s).
+
+    The helix lies on the cylinder of radius ``radius`` about x_W; its outward surface normal is
+    the radial direction ``(0, y, z) / r``.
+    """
+
+    radius: float = 0.3
+    omega: float = np.pi / 2
+    feed: float = 0.02
+    x0: float = 0.01
+    duration: float = 8.0
+
+    def position(self, t: np.ndarray | float) -> np.ndarray:
+        """Seam point (..., 3) in W, m."""
+        t = np.asarray(t, dtype=float)
+        return np.stack([self.feed * t + self.x0, self.radius * np.sin(self.omega * t),
+                         self.radius * np.cos(self.omega * t)], axis=-1)
+
+    def velocity(self, t: np.ndarray | float) -> np.ndarray:
+        """d position / dt (..., 3) in W, m/s."""
+        t = np.asarray(t, dtype=float)
+        rw = self.radius * self.omega
+        return np.stack([np.full_like(t, self.feed), rw * np.cos(self.omega * t),
+                         -rw * np.sin(self.omega * t)], axis=-1)
+
+    def seam_frame(self, t: np.ndarray | float) -> np.ndarray:
+        """Seam frame (..., 3, 3) in W, columns: tangent, outward normal, binormal = t x n."""
+        t = np.asarray(t, dtype=float)
+        tan = self.velocity(t)
+        tan = tan / np.linalg.norm(tan, axis=-1, keepdims=True)
+        nrm = np.stack([np.zeros_like(t), np.sin(self.omega * t), np.cos(self.omega * t)], -1)
+        return np.stack([tan, nrm, np.cross(tan, nrm)], axis=-1)
+
+
+def _axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) about unit axes (..., 3) by one angle (rad)."""
+    k = np.asarray(axis, dtype=float)
+    K = np.zeros(k.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = k[..., 2], -k[..., 1], k[..., 0]
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
+def torch_axis_frame(helix: Helix, t: np.ndarray | float, work_angle: float = 0.0,
+                     travel_angle: float = 0.0) -> np.ndarray:
+    """The set torch direction at seam time t, as a frame (..., 3, 3) in W.
+
+    Columns ``(u1, u2, a)``: ``a`` is the torch axis (pointing out of the nozzle into the work),
+    ``u1, u2`` complete a right-handed orthonormal frame (the two directions in which an axis
+    error is measured). ``a = Rot(tangent, work) Rot(binormal, travel) (-normal)``: a positive
+    travel angle (rad) leans the axis toward +tangent (the torch points ahead: push), a positive
+    work angle turns it about the tangent toward -binormal.
+    """
+    S = helix.seam_frame(t)
+    tan, nrm, bin_ = S[..., 0], S[..., 1], S[..., 2]
+    R = _axis_angle(tan, work_angle) @ _axis_angle(bin_, travel_angle)
+    # rotate the frame (tangent, binormal, -normal): right-handed since t x b = -n
+    F = np.stack([tan, bin_, -nrm], axis=-1)
+    return R @ F
+
+
+def downhand_deviation(cell: RedundantCell, helix: Helix, t: np.ndarray, q: np.ndarray
+                       ) -> np.ndarray:
+    """Angle (rad, (N,)) between the seam normal at t (expressed in world B) and world +z."""
+    n_w = helix.seam_frame(t)[..., 1]
+    n_b = np.einsum("...ij,...j->...i", cell.fk_work(q)[..., :3, :3], n_w)
+    return np.arccos(np.clip(n_b @ WORLD_UP, -1.0, 1.0))
+
+
+# ---------------------------------------------------------------------------------------------
+# Results
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ClikResult:
+    """A solved pass. Arrays are per sample (N,) unless noted; SI units, radians.
+
+    ``path_error``: |x_d - x| (m) of the torch tip in W; ``axis_error``: angle (rad) between the
+    torch axis and its set direction; ``downhand_deviation``: angle (rad) between the seam normal
+    in world and +z; ``qdot``: central finite differences of ``q`` at the sampling step
+    (one-sided at the ends); ``iterations``: Newton iterations per sample (the paper law takes
+    one Euler step per sample: 0); ``residuals`` (N, max_iter + 1): residual norm before each
+    iteration and after the last, NaN-padded (empty for the paper law).
+    """
+
+    law: str
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    path_error: np.ndarray
+    axis_error: np.ndarray
+    downhand_deviation: np.ndarray
+    iterations: np.ndarray
+    residuals: np.ndarray
+    in_range: np.ndarray
+    speed_ratio: np.ndarray  # (7,) max |qdot_j| / max_speed_j
+    dt: float
+    run_time: float
+    midpoint_path_error: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def max_path_error(self) -> float:
+        return float(np.max(self.path_error))
+
+    @property
+    def max_axis_error(self) -> float:
+        return float(np.max(self.axis_error))
+
+    @property
+    def max_downhand_deviation(self) -> float:
+        return float(np.max(self.downhand_deviation))
+
+    def summary(self) -> dict:
+        """Plain-number summary (SI, plus degrees where named ``_deg``) for reports and --json."""
+        out = {
+            "law": self.law, "dt_s": self.dt, "samples": int(len(self.t)),
+            "max_path_error_m": self.max_path_error,
+            "max_axis_error_deg": float(np.rad2deg(self.max_axis_error)),
+            "max_downhand_deviation_deg": float(np.rad2deg(self.max_downhand_deviation)),
+            "all_in_range": bool(np.all(self.in_range)),
+            "speed_ratio": [float(r) for r in self.speed_ratio],
+            "max_speed_ratio": float(np.max(self.speed_ratio)),
+            "positioner_turn_deg": float(np.rad2deg(self.q[-1, -1] - self.q[0, -1])),
+            "run_time_s": self.run_time,
+        }
+        if self.iterations.size and self.iterations.max() > 0:
+            out["max_iterations"] = int(self.iterations.max())
+            out["mean_iterations"] = float(self.iterations.mean())
+        if self.midpoint_path_error.size:
+            out["max_midpoint_path_error_m"] = float(self.midpoint_path_error.max())
+        return out
+
+
+def _finite_diff(q: np.ndarray, dt: float) -> np.ndarray:
+    return np.gradient(q, dt, axis=0, edge_order=1)
+
+
+def _finish(law: str, cell: RedundantCell, helix: Helix, t: np.ndarray, q: np.ndarray,
+            iterations: np.ndarray, residuals: np.ndarray, dt: float, run_time: float,
+            work_angle: float, travel_angle: float, midpoint: bool) -> ClikResult:
+    """Measure a solved pass (vectorised over samples)."""
+    T = cell.fk_tool_in_work(q)
+    path_error = np.linalg.norm(helix.position(t) - T[:, :3, 3], axis=-1)
+    a_set = torch_axis_frame(helix, t, work_angle, travel_angle)[..., 2]
+    a = T[:, :3, 2]
+    axis_error = np.arctan2(np.linalg.norm(np.cross(a, a_set), axis=-1),
+                            np.sum(a * a_set, axis=-1))
+    qdot = _finite_diff(q, dt)
+    speed_ratio = np.max(np.abs(qdot), axis=0) / cell.max_speed
+    mid = np.zeros(0)
+    if midpoint and len(t) > 1:
+        # joints interpolated linearly between samples, as a controller would
+        qm = 0.5 * (q[1:] + q[:-1])
+        tm = 0.5 * (t[1:] + t[:-1])
+        mid = np.linalg.norm(helix.position(tm) - cell.fk_tool_in_work(qm)[:, :3, 3], axis=-1)
+    return ClikResult(law=law, t=t, q=q, qdot=qdot, path_error=path_error,
+                      axis_error=axis_error,
+                      downhand_deviation=downhand_deviation(cell, helix, t, q),
+                      iterations=iterations, residuals=residuals, in_range=cell.in_range(q),
+                      speed_ratio=speed_ratio, dt=dt, run_time=run_time,
+                      midpoint_path_error=mid)
+
+
+# ---------------------------------------------------------------------------------------------
+# The paper's law, eq. (13)
+# ---------------------------------------------------------------------------------------------
+class Integrator(str, Enum):
+    """How :func:`paper_law` integrates eq. (13) over one fixed step."""
+
+    EULER = "euler"  # explicit Euler, as a Simulink fixed-step ode1 solver
+    RK4 = "rk4"      # classic Runge-Kutta 4 (Simulink ode4), to show the law's own error
+
+
+def paper_law(cell: RedundantCell, q0: np.ndarray, helix: Helix = Helix(), *, kp: float = 100.0,
+              dt: float = 1e-3, integrator: Integrator = Integrator.EULER,
+              qdot0: Callable[[np.ndarray, float], np.ndarray] | None = None) -> ClikResult:
+    """Eq. (13) integrated at a fixed step.
+
+    ``qdot = J+ (xdot_d + Kp (x_d - x)) + (I - J+ J) qdot_0`` with the position-only Jacobian
+    J (3x7) of the torch tip in W and ``J+ = J^T (J J^T)^-1``. ``q0`` (7,) rad must lie on the
+    path at t = 0 (see :func:`solve_start`). ``qdot0(q, t) -> (7,)`` rad/s is the null-space
+    velocity (default 0: the paper does not state its choice). ``dt`` in s, ``kp`` in 1/s.
+    The error is recorded at every step (N = duration / dt + 1 samples). Started on the path,
+    the continuous law keeps e = 0; what remains is the integrator's error: with Euler it is
+    first order, about ``dt * r omega^2 / (2 kp)`` for the helix (r omega^2 its centripetal
+    acceleration in W).
+    """
+    integrator = Integrator(integrator)
+    t0 = time.perf_counter()
+    n_steps = int(round(helix.duration / dt))
+    t = np.arange(n_steps + 1) * dt
+    q = np.empty((n_steps + 1, cell.n))
+    q[0] = np.asarray(q0, dtype=float)
+    eye = np.eye(cell.n)
+
+    def f(qk: np.ndarray, tk: float) -> np.ndarray:
+        s = cell.tool_in_work(qk)
+        J = s.J[:3]
+        e = helix.position(tk) - s.T[:3, 3]
+        JJt = J @ J.T
+        qd = J.T @ np.linalg.solve(JJt, helix.velocity(tk) + kp * e)
+        if qdot0 is not None:
+            qd = qd + (eye - J.T @ np.linalg.solve(JJt, J)) @ qdot0(qk, tk)
+        return qd
+
+    for k in range(n_steps):
+        tk, qk = float(t[k]), q[k]
+        if integrator is Integrator.EULER:
+            q[k + 1] = qk + dt * f(qk, tk)
+        else:
+            k1 = f(qk, tk)
+            k2 = f(qk + 0.5 * dt * k1, tk + 0.5 * dt)
+            k3 = f(qk + 0.5 * dt * k2, tk + 0.5 * dt)
+            k4 = f(qk + dt * k3, tk + dt)
+            q[k + 1] = qk + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    run_time = time.perf_counter() - t0
+    res = _finish(f"paper_eq13_{integrator.value}", cell, helix, t, q,
+                  np.zeros(len(t), dtype=int), np.zeros((len(t), 0)), dt, run_time, 0.0, 0.0,
+                  midpoint=False)
+    log.info("paper law (%s): max path error %.3e m over %d steps of %g s (%.2f s)",
+             integrator.value, res.max_path_error, n_steps, dt, run_time)
+    return res
+
+
+# ---------------------------------------------------------------------------------------------
+# Our law: converged 5-D task, downhand and joint limits in the null space
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class OurLawOptions:
+    """Tuning of :func:`our_law`.
+
+    ``tol_pos`` (m) and ``tol_axis`` (rad): convergence of every sample. ``max_iter``: Newton
+    iterations allowed per sample before :class:`ClikNotConverged`. Damping: ``lambda_max``
+    (m) reached when the smallest singular value of the (row-scaled) task Jacobian falls to 0,
+    none above ``sigma_min`` (m). ``axis_length`` (m) scales the axis rows to metres for the
+    damping. ``k_limits`` (rad/s per unit gradient): joint-limit avoidance speed.
+    ``downhand_gain`` (0..1): fraction of the downhand error removed per Newton iteration.
+    """
+
+    tol_pos: float = 1e-9
+    tol_axis: float = 1e-9
+    max_iter: int = 30
+    sigma_min: float = 0.05
+    lambda_max: float = 0.05
+    axis_length: float = 0.475
+    k_limits: float = 2.0
+    downhand_gain: float = 1.0
+
+
+class _Targets(NamedTuple):
+    p: np.ndarray      # (3,) desired tip position in W
+    F: np.ndarray      # (3, 3) set torch frame (u1, u2, a) in W
+    n: np.ndarray      # (3,) seam normal in W
+
+
+def _targets(helix: Helix, t: float, work_angle: float, travel_angle: float) -> _Targets:
+    return _Targets(p=helix.position(t), F=torch_axis_frame(helix, t, work_angle, travel_angle),
+                    n=helix.seam_frame(t)[:, 1])
+
+
+def _dls(J: np.ndarray, opts: OurLawOptions) -> np.ndarray:
+    """Damped pseudo-inverse (7, m) with damping from the smallest singular value."""
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    smin = s[-1]
+    lam2 = 0.0
+    if smin < opts.sigma_min:
+        lam2 = opts.lambda_max ** 2 * (1.0 - (smin / opts.sigma_min) ** 2)
+    return (Vt.T * (s / (s ** 2 + lam2))) @ U.T
+
+
+def _limits_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Gradient of H = 1/(2n) sum(((q - mid) / half_range)^2), (7,) per rad."""
+    mid = 0.5 * (lower + upper)
+    half = 0.5 * (upper - lower)
+    return (q - mid) / (len(q) * half ** 2)
+
+
+class _Step(NamedTuple):
+    dq: np.ndarray
+    e_pos: float
+    e_axis: float
+
+
+def _newton_step(cell: RedundantCell, q: np.ndarray, tg: _Targets, opts: OurLawOptions,
+                 null_velocity: np.ndarray | None, dt: float) -> _Step:
+    """One task-priority Newton step toward the targets; returns the step and the errors before.
+
+    Priority 1: the 5-D task (tip position; torch axis through its two components along u1, u2,
+    which vanish when the axis is on target). Priority 2: downhand -- the signed angle about
+    the positioner axis from the seam normal (in world) to +z; the positioner angle moves it
+    with unit gain (J2 = e_P). Priority 3 (``null_velocity`` given, first iteration of a
+    sample): joint-limit avoidance at that velocity (rad/s) for ``dt`` seconds.
+    """
+    s = cell.tool_in_work(q)
+    R, p = s.T[:3, :3], s.T[:3, 3]
+    a = R[:, 2]
+    u1, u2 = tg.F[:, 0], tg.F[:, 1]
+    e_p = tg.p - p
+    e_a = -np.array([u1 @ a, u2 @ a])
+    Jw = s.J[3:]
+    J1 = np.vstack([s.J[:3], np.cross(a, u1) @ Jw, np.cross(a, u2) @ Jw])  # (5, 7)
+    L = opts.axis_length
+    scale = np.array([1.0, 1.0, 1.0, L, L])
+    J1s = scale[:, None] * J1
+    J1p = _dls(J1s, opts) * scale[None, :]  # pseudo-inverse of J1 (7, 5) in the scaled metric
+    e1 = np.concatenate([e_p, e_a])
+    dq1 = J1p @ e1
+    N1 = np.eye(cell.n) - J1p @ J1
+    # secondary: downhand, through the positioner angle
+    R_BW = cell.fk_work(q)[:3, :3]
+    n_b = R_BW @ tg.n
+    ax, _ = cell.positioner_axis
+    e2 = np.arctan2(ax @ np.cross(n_b, WORLD_UP), n_b @ WORLD_UP)
+    J2 = np.zeros((1, cell.n))
+    J2[0, -1] = 1.0
+    J2t = J2 @ N1
+    J2tp = _dls(J2t, opts)
+    dq2 = J2tp @ (opts.downhand_gain * np.array([e2]) - J2 @ dq1)
+    dq = dq1 + N1 @ dq2
+    if null_velocity is not None:
+        N2 = N1 @ (np.eye(cell.n) - J2tp @ J2t)
+        dq = dq + N2 @ (null_velocity * dt)
+    ang = float(np.arctan2(np.linalg.norm(np.cross(a, tg.F[:, 2])), a @ tg.F[:, 2]))
+    return _Step(dq=dq, e_pos=float(np.linalg.norm(e_p)), e_axis=ang)
+
+
+def _converge(cell: RedundantCell, q: np.ndarray, tg: _Targets, opts: OurLawOptions,
+              null_velocity: np.ndarray | None, dt: float, t: float, sample: int
+              ) -> tuple[np.ndarray, int, np.ndarray]:
+    """Newton iterations at one sample until both errors are below tolerance.
+
+    Returns (q, iterations, residual history (iterations + 1,)); the residual is
+    sqrt(|e_pos|^2 + angle^2) (m, rad). Raises ClikNotConverged with the evidence.
+    """
+    hist = []
+    for it in range(opts.max_iter + 1):
+        st = _newton_step(cell, q, tg, opts, null_velocity if it == 0 else None, dt)
+        hist.append(np.hypot(st.e_pos, st.e_axis))
+        if st.e_pos < opts.tol_pos and st.e_axis < opts.tol_axis:
+            return q, it, np.asarray(hist)
+        if it == opts.max_iter:
+            break
+        q = q + st.dq
+    raise ClikNotConverged(
+        f"sample {sample} (t = {t:.4f} s) did not converge in {opts.max_iter} Newton iterations:"
+        f" |e_pos| = {st.e_pos:.3e} m, axis error = {st.e_axis:.3e} rad (tolerances "
+        f"{opts.tol_pos:g} m, {opts.tol_axis:g} rad); residuals {np.array2string(np.asarray(hist), precision=2)}",
+        t=t, sample=sample, target=tg.p, best_q=q, residual=float(hist[-1]),
+        history=np.asarray(hist))
+
+
+#: robot seed postures for the start search (rad): torch down over a point in front
+START_SEEDS = (
+    np.array([0.0, 0.3, 0.3, 0.0, 1.2, 0.0, 0.0]),
+    np.array([0.0, 0.3, 0.3, 0.0, 1.2, np.pi / 2, 0.0]),
+    np.array([0.0, 0.3, 0.3, 0.0, 1.2, -np.pi / 2, 0.0]),
+    np.array([0.0, 0.3, 0.3, 0.0, 1.2, np.pi, 0.0]),
+)
+
+
+def solve_start(cell: RedundantCell, helix: Helix = Helix(), *, work_angle: float = 0.0,
+                travel_angle: float = 0.0, opts: OurLawOptions = OurLawOptions(),
+                seeds: tuple[np.ndarray, ...] = START_SEEDS, relax_iter: int = 200
+                ) -> np.ndarray:
+    """A joint vector (7,) on the path at t = 0: tip on the seam, torch axis at its set
+    direction, seam downhand, and the free roll relaxed toward the middle of the joint ranges.
+
+    Each seed is first converged (Newton with the downhand secondary task), then relaxed along
+    the remaining null space by ``relax_iter`` joint-limit gradient steps, each followed by a
+    Newton correction. The in-range result with the lowest limit cost wins. Raises IKFailed
+    when no seed gives one.
+    """
+    tg = _targets(helix, 0.0, work_angle, travel_angle)
+    lo, hi = cell.lower, cell.upper
+    best, best_cost, last_err = None, np.inf, None
+    for seed in seeds:
+        try:
+            q, _, _ = _converge(cell, np.asarray(seed, float), tg, opts, None, 0.0, 0.0, 0)
+            for _ in range(relax_iter):
+                v = -opts.k_limits * _limits_gradient(q, lo, hi) * 20.0
+                q, _, _ = _converge(cell, q, tg, opts, v, 0.05, 0.0, 0)
+        except ClikNotConverged as exc:
+            last_err = exc
+            continue
+        if not cell.in_range(q):
+            continue
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        cost = float(np.sum(((q - mid) / half) ** 2))
+        if cost < best_cost:
+            best, best_cost = q, cost
+    if best is None:
+        raise IKFailed("no start configuration on the path at t = 0 from any seed"
+                       + (f"; last failure: {last_err}" if last_err else ""),
+                       target=tg.p, best_q=None if last_err is None else last_err.best_q,
+                       residual=None if last_err is None else last_err.residual)
+    return best
+
+
+def our_law(cell: RedundantCell, helix: Helix = Helix(), *, dt: float = 0.01,
+            q0: np.ndarray | None = None, work_angle: float = 0.0, travel_angle: float = 0.0,
+            opts: OurLawOptions = OurLawOptions()) -> ClikResult:
+    """Solve the pass sample by sample (every ``dt`` s over ``helix.duration``).
+
+    At each sample the previous converged q is the initial guess; the first Newton iteration
+    carries the joint-limit avoidance step (``k_limits`` x gradient for ``dt`` s, projected
+    through both tasks' null spaces, so the null-space motion is a smooth velocity, not a jump),
+    then the iterations run to |e_pos| < tol_pos and axis error < tol_axis.
+    ``work_angle``/``travel_angle`` (rad) set the torch axis against the seam frame (see
+    :func:`torch_axis_frame`). ``q0`` (7,) defaults to :func:`solve_start`.
+    """
+    t_start = time.perf_counter()
+    if q0 is None:
+        q0 = solve_start(cell, helix, work_angle=work_angle, travel_angle=travel_angle,
+                         opts=opts)
+    n = int(round(helix.duration / dt))
+    t = np.arange(n + 1) * dt
+    q = np.empty((n + 1, cell.n))
+    iters = np.zeros(n + 1, dtype=int)
+    resid = np.full((n + 1, opts.max_iter + 1), np.nan)
+    lo, hi = cell.lower, cell.upper
+    qk = np.asarray(q0, dtype=float)
+    for k in range(n + 1):
+        tg = _targets(helix, float(t[k]), work_angle, travel_angle)
+        v = -opts.k_limits * _limits_gradient(qk, lo, hi) if k > 0 else None
+        qk, it, hist = _converge(cell, qk, tg, opts, v, dt, float(t[k]), k)
+        q[k], iters[k] = qk, it
+        resid[k, :len(hist)] = hist
+    run_time = time.perf_counter() - t_start
+    res = _finish("ours_5d_dls_newton", cell, helix, t, q, iters, resid, dt, run_time,
+                  work_angle, travel_angle, midpoint=True)
+    log.info("our law: max path error %.3e m, axis %.2e deg, downhand %.3f deg, %d samples "
+             "(%.2f s)", res.max_path_error, np.rad2deg(res.max_axis_error),
+             np.rad2deg(res.max_downhand_deviation), n + 1, run_time)
+    return res

@@ -1,0 +1,1 @@
+"""Planning: downhand task frames, coordinated (non-master/slave) flange targets, timing."""

@@ -1,0 +1,295 @@
+"""The coordinated welding pass of the Zhang & Ouyang cell: r1 holds the torch, r2 the pipe.
+
+Sequence (every segment starts and ends at rest, so the whole pass is C2 in every joint):
+
+    approach  r1 lowers the torch along its axis from ``lift`` above the start to the spot
+    weld_arcK r2 carries the seam under the fixed torch, seam point at the spot, normal up
+    retract   r1 lifts the torch along its axis
+    return    r2 turns the part back to the untwisted start (Fig. 11's return to start)
+    ...       approach / weld / retract for the next arc, then r2 returns home
+
+All poses in R1 (world), metres, radians; times in s from the start of the pass.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import transforms as tf
+from ..kinematics.branches import TrackResult
+from ..robots.arm import Arm
+from ..scene import Scene
+from ..seams.base import SeamFrames, resample_arclength
+from ..seams.mitre import MitreOvalSeam
+from .downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
+from .timing import QUINTIC_PEAK_VEL, quintic_duration, quintic_move, round_up, smoothstep5, \
+    weld_profile
+
+log = logging.getLogger(__name__)
+
+#: a per-sample joint step above this many times the speed limit means a branch jump
+BRANCH_JUMP_FACTOR = 4.0
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A named time span of the pass: samples [i0, i1] inclusive, times t0..t1 (s)."""
+
+    name: str
+    i0: int
+    i1: int
+    t0: float
+    t1: float
+    welding: bool
+
+
+@dataclass(frozen=True)
+class PlanFailure:
+    """Why and where planning stopped: time (s), segment, cause, evidence."""
+
+    time: float
+    segment: str
+    cause: str          # "reach", "joint_range", "branch_jump"
+    robot: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class PassPlan:
+    """Planned joint trajectory of both robots and the seam being welded at each sample.
+
+    t (N,) s; q (N, 12) rad, r1 joints 1-6 then r2 joints 1-6; weld_index (N,) index into the
+    seam arrays (-1 when not welding); seam_* (M, 3) in work_frame; T_u (N, 4, 4) work frame in
+    R1 as planned; T_R1_T1 the torch tip pose while welding.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    segments: list[Segment]
+    weld_index: np.ndarray
+    seam_p: np.ndarray
+    seam_t: np.ndarray
+    seam_n: np.ndarray
+    seam_time: np.ndarray
+    T_R1_T1: np.ndarray
+    torch_angles: TorchAngles
+    spot: WeldSpot
+    failure: PlanFailure | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def seam_model(scene: Scene) -> MitreOvalSeam:
+    """The scene's oval mitre seam in work_frame."""
+    return MitreOvalSeam(
+        name=f"mitre{scene.seam_index}", bend_radius=scene.pipe.bend_radius,
+        diameter=scene.pipe.diameter, mitre_angle=scene.pipe.mitre_angles[scene.seam_index - 1],
+        alpha=scene.seam_alpha)
+
+
+def _flange2_targets(scene: Scene, T_u: np.ndarray) -> np.ndarray:
+    """Eq. (10): R2 flange poses in R2 for work-frame poses T_u (N, 4, 4) in R1."""
+    return tf.inv(scene.T_R1_R2) @ T_u @ tf.inv(scene.T_T2_u) @ tf.inv(scene.T_E2_T2)
+
+
+def _margin(arm: Arm, q: np.ndarray) -> float:
+    """Smallest distance to a joint limit as a fraction of that joint's range."""
+    lo, hi = arm.limits.lower, arm.limits.upper
+    return float(np.min(np.minimum(q - lo, hi - q) / (hi - lo)))
+
+
+def _track_score(arm: Arm, res, dt: float) -> tuple[bool, float]:
+    """(usable, worst speed ratio) of a tracked joint path sampled every dt."""
+    if not np.all(res.ok):
+        return False, np.inf
+    v = np.abs(np.diff(res.q, axis=0)) / dt / arm.limits.max_speed
+    ratio = float(v.max()) if len(v) else 0.0
+    return ratio <= BRANCH_JUMP_FACTOR, ratio
+
+
+class _Builder:
+    """Accumulates samples of consecutive segments, sharing boundary samples."""
+
+    def __init__(self, dt: float, q0: np.ndarray):
+        self.dt = dt
+        self.q: list[np.ndarray] = [q0[None, :]]
+        self.widx: list[np.ndarray] = [np.array([-1])]
+        self.segments: list[Segment] = []
+        self.n = 1
+
+    @property
+    def last(self) -> np.ndarray:
+        return self.q[-1][-1]
+
+    def add(self, name: str, q: np.ndarray, welding: bool = False,
+            widx: np.ndarray | None = None) -> None:
+        """Append a segment whose first sample equals the current last sample."""
+        q = np.asarray(q)
+        i0 = self.n - 1
+        self.q.append(q[1:])
+        w = np.full(len(q), -1) if widx is None else np.asarray(widx)
+        if welding:
+            self.widx[-1] = self.widx[-1].copy()
+            self.widx[-1][-1] = w[0]
+        self.widx.append(w[1:])
+        self.n += len(q) - 1
+        self.segments.append(Segment(name, i0, self.n - 1, i0 * self.dt, (self.n - 1) * self.dt,
+                                     welding))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q = np.concatenate(self.q)
+        return np.arange(len(q)) * self.dt, q, np.concatenate(self.widx)
+
+
+def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
+    """Plan the coordinated pass of ``scene`` for two copies of ``arm`` (r1 torch, r2 part)."""
+    dt = scene.motion.dt
+    w = scene.weld
+    vmax = arm.limits.max_speed
+    amax = scene.motion.max_accel
+    vtrans = vmax * scene.motion.transition_speed_fraction
+    seam = seam_model(scene)
+    spot = WeldSpot(position=w.spot, travel_yaw=w.travel_yaw)
+    angles = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll)
+    notes: list[str] = []
+
+    # --- weld arcs: constant travel speed with smooth ramps, seam point at the spot
+    arcs: list[tuple[int, SeamFrames, np.ndarray]] = []
+    for k in w.arcs:
+        arc = seam.arc(k)
+        length = resample_arclength(arc, s_query=np.array([0.0, 1e9])).length
+        prof = weld_profile(length, w.speed, w.ramp, dt)
+        frames = resample_arclength(arc, s_query=prof.s)
+        arcs.append((k, frames, _flange2_targets(scene, work_frame_poses(spot, frames))))
+
+    # --- r1: torch at the spot while welding, lifted along its axis before and after
+    T_R1_T1 = torch_pose(spot, angles)
+    T_weld1 = T_R1_T1 @ tf.inv(scene.T_E1_T1)
+    lift_T = round_up(QUINTIC_PEAK_VEL * w.lift / scene.motion.approach_speed, dt)
+    n_app = int(round(lift_T / dt)) + 1
+    s_app = smoothstep5(np.linspace(0.0, 1.0, n_app))[0]
+    T_app = T_R1_T1 @ tf.make(p=np.stack([np.zeros(n_app), np.zeros(n_app),
+                                          -w.lift * (1.0 - s_app)], axis=-1))
+    T_app = T_app @ tf.inv(scene.T_E1_T1)  # (n_app, 4, 4) flange poses, pre -> weld
+
+    best1 = None
+    starts1 = arm.ik(T_weld1)
+    many1 = arm.track(T_app[::-1], starts1) if len(starts1) else None  # weld pose -> lifted
+    for c in range(len(starts1)):
+        res = TrackResult(many1.q[c], many1.branch[c], many1.ok[c], many1.max_step[c])
+        usable, ratio = _track_score(arm, res, dt)
+        if usable:
+            score = _margin(arm, res.q)
+            if best1 is None or score > best1[0]:
+                best1 = (score, res.q[::-1])
+    failure: PlanFailure | None = None
+    if best1 is None:
+        cause = "reach" if not arm.ik_branches(T_weld1)[1].any() else "joint_range"
+        failure = PlanFailure(0.0, "approach", cause, "r1",
+                              "the torch robot cannot hold the torch at the welding spot "
+                              f"{np.round(w.spot * 1e3, 1).tolist()} mm with roll "
+                              f"{np.rad2deg(w.torch_roll):.1f} deg")
+        q1_app = np.zeros((n_app, 6))
+    else:
+        q1_app = best1[1]
+
+    # --- r2: per arc, every start configuration whose track is continuous; arc 1 takes the
+    # slowest (then farthest from limits), each later arc the one nearest to where the previous
+    # arc ended (the shortest return move)
+    best2 = None
+    tracks: list[np.ndarray] = []
+    for n_arc, (_, _, targets) in enumerate(arcs):
+        options = []
+        starts = arm.ik(targets[0])
+        many = arm.track(targets, starts) if len(starts) else None
+        for c in range(len(starts)):
+            res = TrackResult(many.q[c], many.branch[c], many.ok[c], many.max_step[c])
+            usable, ratio = _track_score(arm, res, dt)
+            if usable:
+                if n_arc == 0:
+                    key = (ratio, -_margin(arm, res.q))
+                else:
+                    key = (float(np.sum(arm.weights * np.abs(res.q[0] - tracks[-1][-1]))), ratio)
+                options.append((key, res.q))
+        if not options:
+            tracks = []
+            break
+        tracks.append(min(options, key=lambda o: o[0])[1])
+    if tracks:
+        best2 = (None, tracks)
+    if best2 is None and failure is None:
+        # find the first arc and time that fails, starting from the nearest-to-zero solution
+        sols = arm.ik(first_targets[0], q_ref=np.zeros(6))
+        t_off = 0.0
+        for k, frames, targets in arcs:
+            if len(sols) == 0:
+                i, cause = 0, "reach" if not arm.ik_branches(targets[0])[1].any() else \
+                    "joint_range"
+            else:
+                res = arm.track(targets, sols[0])
+                bad = np.flatnonzero(~res.ok)
+                if len(bad):
+                    i = int(bad[0])
+                    cause = "reach" if not arm.ik_branches(targets[i])[1].any() else "joint_range"
+                else:
+                    jump = np.flatnonzero(res.max_step > BRANCH_JUMP_FACTOR * vmax.max() * dt)
+                    if not len(jump):
+                        t_off += len(targets) * dt
+                        continue
+                    i, cause = int(jump[0]), "branch_jump"
+            failure = PlanFailure(
+                t_off + i * dt, f"weld_arc{k}", cause, "r2",
+                f"the part robot cannot bring seam {scene.seam_index} arc {k} at "
+                f"s = {frames.s[i] * 1e3:.1f} mm to the spot downhand ({cause})")
+            break
+        if failure is None:
+            failure = PlanFailure(0.0, "weld_arc1", "joint_speed", "r2",
+                                  "every start configuration exceeds the joint speed limits")
+
+    if failure is not None:
+        log.warning("planning failed: %s", failure.detail)
+        t = np.zeros(1)
+        return PassPlan(t=t, q=np.zeros((1, 12)), segments=[], weld_index=np.array([-1]),
+                        seam_p=np.zeros((0, 3)), seam_t=np.zeros((0, 3)), seam_n=np.zeros((0, 3)),
+                        seam_time=np.zeros(0), T_R1_T1=T_R1_T1, torch_angles=angles, spot=spot,
+                        failure=failure, notes=notes)
+
+    tracks2 = best2[1]
+    home1 = scene.home.get("r1") if scene.home.get("r1") is not None else q1_app[0]
+    home2 = scene.home.get("r2") if scene.home.get("r2") is not None else tracks2[0][0]
+    start = np.concatenate([home1, home2])
+    b = _Builder(dt, start)
+
+    def joint_move(name: str, target: np.ndarray) -> None:
+        q0 = b.last
+        if np.max(np.abs(target - q0)) < 1e-12:
+            return
+        vm = np.concatenate([vtrans, vtrans])
+        am = np.concatenate([amax, amax])
+        T = round_up(quintic_duration(target - q0, vm, am), dt)
+        tt = np.arange(int(round(T / dt)) + 1) * dt
+        b.add(name, quintic_move(q0, target, tt, T))
+
+    joint_move("move_to_start", np.concatenate([q1_app[0], tracks2[0][0]]))
+    seam_p, seam_t, seam_n, seam_time = [], [], [], []
+    offset = 0
+    for (k, frames, _), q2 in zip(arcs, tracks2):
+        joint_move(f"return_before_arc{k}", np.concatenate([q1_app[0], q2[0]]))
+        b.add(f"approach_arc{k}", np.hstack([q1_app, np.tile(q2[0], (len(q1_app), 1))]))
+        widx = offset + np.arange(len(q2))
+        i_start = b.n - 1
+        b.add(f"weld_arc{k}", np.hstack([np.tile(q1_app[-1], (len(q2), 1)), q2]), welding=True,
+              widx=widx)
+        seam_p.append(frames.p)
+        seam_t.append(frames.t)
+        seam_n.append(frames.n)
+        seam_time.append((i_start + np.arange(len(q2))) * dt)
+        offset += len(q2)
+        b.add(f"retract_arc{k}", np.hstack([q1_app[::-1], np.tile(q2[-1], (len(q1_app), 1))]))
+    joint_move("return_home", np.concatenate([home1, home2]))
+    t, q, widx = b.arrays()
+    return PassPlan(t=t, q=q, segments=b.segments, weld_index=widx,
+                    seam_p=np.concatenate(seam_p), seam_t=np.concatenate(seam_t),
+                    seam_n=np.concatenate(seam_n), seam_time=np.concatenate(seam_time),
+                    T_R1_T1=T_R1_T1, torch_angles=angles, spot=spot, failure=None, notes=notes)
