@@ -1,0 +1,597 @@
+"""Offscreen MP4 rendering of a welding pass: robot motion, the growing bead and a status overlay.
+
+Rendering uses MuJoCo's offscreen OpenGL renderer. On a headless machine the GL backend must be
+chosen *before* ``mujoco`` is first imported, e.g. ``MUJOCO_GL=egl`` (Mesa/EGL works on the CPU).
+
+Units: lengths in metres, times in seconds, angles in degrees (free-camera azimuth/elevation).
+"""
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import logging
+import math
+import os
+import pathlib
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from ..errors import InputError
+
+logger = logging.getLogger(__name__)
+
+ProgressFn = Callable[[int, int], None]
+
+#: Text colours (RGB) of the overlay: status ok, status failing, no status given.
+OK_RGB = (110, 235, 110)
+FAIL_RGB = (255, 95, 95)
+NEUTRAL_RGB = (240, 240, 240)
+
+
+@dataclass(frozen=True)
+class VideoSettings:
+    """How a pass is rendered and encoded.
+
+    Attributes:
+        width, height: frame size in pixels; both must be even (H.264 with yuv420p).
+        fps: playback rate of the MP4 (frames/s). Frame ``i`` is shown at ``i / fps`` s.
+        camera: name of a camera in the model; ``None`` uses a free camera aimed at ``lookat``.
+        shadows, reflections: MuJoCo render flags. Off by default: about 29 frames/s at 1280x720
+            on a 2-core CPU (Mesa) versus about 7 frames/s with them on.
+        bead_radius: radius of the rendered bead capsules (m).
+        bead_rgba: bead colour, RGBA in [0, 1].
+        lookat: free-camera target point in world coordinates (m); ``None`` -> model centre.
+        distance: free-camera distance from ``lookat`` (m); ``None`` -> 1.5 x model extent.
+        azimuth, elevation: free-camera angles (deg).
+        quality: imageio/ffmpeg quality, 1 (worst) .. 10 (best); 7 maps to x264 CRF 15.
+        preset: x264 speed preset ("ultrafast" .. "veryslow").
+        max_geom: capacity of the scene's geom buffer (model geoms + bead capsules). If the bead
+            would not fit, it is decimated (a warning is logged), never truncated to a crash.
+        font_scale: overlay text height as a fraction of the frame height.
+    """
+
+    width: int = 1280
+    height: int = 720
+    fps: int = 30
+    camera: str | None = "weld_cam"
+    shadows: bool = False
+    reflections: bool = False
+    bead_radius: float = 0.004
+    bead_rgba: tuple[float, float, float, float] = (1.0, 0.55, 0.1, 1.0)
+    lookat: tuple[float, float, float] | None = None
+    distance: float | None = None
+    azimuth: float = 135.0
+    elevation: float = -25.0
+    quality: float = 7.0
+    preset: str = "veryfast"
+    max_geom: int = 10000
+    font_scale: float = 1.0 / 36.0
+
+
+@dataclass(frozen=True)
+class RenderStats:
+    """Outcome of :func:`render_pass`.
+
+    Attributes:
+        frames: number of frames written.
+        seconds: wall-clock time of the whole render, including encoding (s).
+        fps: render throughput, ``frames / seconds`` (frames per wall-clock second); the video's
+            playback rate is ``VideoSettings.fps``.
+    """
+
+    frames: int
+    seconds: float
+    fps: float
+
+
+# --------------------------------------------------------------------------------------------
+# validation helpers
+
+
+def _check_settings(s: VideoSettings) -> None:
+    if s.width <= 0 or s.height <= 0 or s.width % 2 or s.height % 2:
+        raise InputError(f"video size must be positive and even (H.264/yuv420p), "
+                         f"got {s.width}x{s.height}")
+    if s.fps <= 0:
+        raise InputError(f"video fps must be > 0, got {s.fps}")
+    if not 1 <= s.quality <= 10:
+        raise InputError(f"video quality must be in [1, 10], got {s.quality}")
+    if not s.bead_radius > 0:
+        raise InputError(f"bead_radius must be > 0 m, got {s.bead_radius}")
+    if s.max_geom < 1:
+        raise InputError(f"max_geom must be >= 1, got {s.max_geom}")
+
+
+def _names(model: mujoco.MjModel, objtype: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(model, objtype, i) or f"#{i}" for i in range(count)]
+
+
+def _resolve_camera(model: mujoco.MjModel, s: VideoSettings) -> int | mujoco.MjvCamera:
+    """A fixed camera id for ``s.camera``, or a free ``MjvCamera`` when it is ``None``."""
+    if s.camera is not None:
+        cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, s.camera)
+        if cam_id < 0:
+            avail = _names(model, mujoco.mjtObj.mjOBJ_CAMERA, model.ncam)
+            raise InputError(f"camera {s.camera!r} is not in the model; cameras: {avail or 'none'}"
+                             " (use camera=None for a free camera)")
+        return cam_id
+    cam = mujoco.MjvCamera()
+    mujoco.mjv_defaultFreeCamera(model, cam)
+    if s.lookat is not None:
+        cam.lookat[:] = np.asarray(s.lookat, dtype=float)
+    if s.distance is not None:
+        cam.distance = float(s.distance)
+    cam.azimuth = float(s.azimuth)
+    cam.elevation = float(s.elevation)
+    return cam
+
+
+def _ensure_offscreen_buffer(model: mujoco.MjModel, width: int, height: int) -> None:
+    """Grow ``model.vis.global_.offwidth/offheight`` (pixels) to fit the frame, in place."""
+    g = model.vis.global_
+    if g.offwidth < width or g.offheight < height:
+        logger.info("enlarging the model's offscreen buffer from %dx%d to %dx%d",
+                    g.offwidth, g.offheight, max(g.offwidth, width), max(g.offheight, height))
+        g.offwidth = max(g.offwidth, width)
+        g.offheight = max(g.offheight, height)
+
+
+def _overlay_lines(entry: Sequence[str] | str | None) -> list[str]:
+    if entry is None:
+        return []
+    if isinstance(entry, str):
+        return entry.splitlines()
+    out: list[str] = []
+    for line in entry:
+        out.extend(str(line).splitlines() or [""])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# bead geometry
+
+
+def _simplify_polyline(points: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of ``points`` (K, 3) kept by a greedy collinearity simplification.
+
+    Every dropped point lies within ``tol`` (m) of the chord between the kept points around it,
+    so the prefix polyline of any laid count is drawn to within ``tol`` with far fewer capsules
+    (straight seams collapse to one segment). The first and last points are always kept.
+    """
+    k = len(points)
+    if k <= 2:
+        return np.arange(k)
+    keep = [0]
+    anchor = 0
+    j = 2
+    while j < k:
+        a, b = points[anchor], points[j]
+        ab = b - a
+        L2 = float(ab @ ab)
+        mid = points[anchor + 1:j]
+        if L2 < 1e-24:
+            dev = np.linalg.norm(mid - a, axis=1)
+        else:
+            tpar = np.clip((mid - a) @ ab / L2, 0.0, 1.0)
+            dev = np.linalg.norm(mid - (a + tpar[:, None] * ab), axis=1)
+        if dev.size and float(dev.max()) > tol:
+            anchor = j - 1
+            keep.append(anchor)
+        j += 1
+    keep.append(k - 1)
+    return np.asarray(keep)
+
+
+class _Bead:
+    """The bead polyline in a site frame, and the capsules for a given laid count."""
+
+    def __init__(self, model: mujoco.MjModel, site: str, points: np.ndarray,
+                 counts: np.ndarray, radius: float, rgba: Sequence[float]):
+        self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        if self.site_id < 0:
+            avail = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+            raise InputError(f"bead site {site!r} is not in the model; sites: {avail or 'none'}")
+        self.points = points
+        self.counts = counts
+        self.radius = float(radius)
+        self.rgba = np.asarray(rgba, dtype=np.float32)
+        self.keep = _simplify_polyline(points, tol=0.1 * radius)
+        self._warned = False
+        self._zero3 = np.zeros(3)
+        self._eye9 = np.eye(3).ravel()
+
+    def local_polyline(self, count: float) -> np.ndarray:
+        """Laid bead points (M, 3) in the site frame for a laid count (may be fractional)."""
+        k = len(self.points)
+        c = min(max(float(count), 0.0), float(k))
+        n = int(math.floor(c))
+        if n == 0:
+            return self.points[:0]
+        m = int(np.searchsorted(self.keep, n - 1))  # kept indices strictly before the tip
+        pts = [self.points[self.keep[:m]], self.points[n - 1:n]]
+        frac = c - n
+        if frac > 1e-9 and n < k:
+            pts.append((self.points[n - 1] + frac * (self.points[n] - self.points[n - 1]))[None])
+        return np.concatenate(pts, axis=0)
+
+    def add_to_scene(self, data: mujoco.MjData, scene: mujoco.MjvScene, frame: int) -> int:
+        """Append the bead capsules for ``frame`` to ``scene``; returns how many were added."""
+        local = self.local_polyline(self.counts[frame])
+        if len(local) == 0:
+            return 0
+        rot = data.site_xmat[self.site_id].reshape(3, 3)
+        world = local @ rot.T + data.site_xpos[self.site_id]
+        free = scene.maxgeom - scene.ngeom
+        nseg = max(len(world) - 1, 1)
+        if free <= 0:
+            self._warn(f"scene geom buffer full ({scene.maxgeom}); bead not drawn")
+            return 0
+        if nseg > free:
+            idx = np.unique(np.round(np.linspace(0, len(world) - 1, free + 1)).astype(int))
+            world = world[idx]
+            self._warn(f"bead decimated to {len(world) - 1} capsules to fit the scene geom buffer "
+                       f"({scene.maxgeom}); raise VideoSettings.max_geom for full detail")
+        if len(world) == 1:
+            world = np.repeat(world, 2, axis=0)  # a zero-length capsule: a sphere
+        geoms = scene.geoms
+        base = scene.ngeom
+        cap = mujoco.mjtGeom.mjGEOM_CAPSULE
+        nadd = len(world) - 1
+        for j in range(nadd):
+            g = geoms[base + j]
+            mujoco.mjv_initGeom(g, cap, self._zero3, self._zero3, self._eye9, self.rgba)
+            mujoco.mjv_connector(g, cap, self.radius, world[j], world[j + 1])
+        scene.ngeom = base + nadd
+        return nadd
+
+    def _warn(self, msg: str) -> None:
+        if not self._warned:
+            logger.warning(msg)
+            self._warned = True
+
+
+# --------------------------------------------------------------------------------------------
+# overlay text
+
+
+def _load_font(size_px: int):
+    """A scalable, readable font of ``size_px`` pixels (DejaVu Sans Mono from matplotlib if
+    available, else Pillow's default font)."""
+    from PIL import ImageFont
+
+    spec = importlib.util.find_spec("matplotlib")
+    if spec is not None and spec.submodule_search_locations:
+        for loc in spec.submodule_search_locations:
+            p = pathlib.Path(loc) / "mpl-data" / "fonts" / "ttf" / "DejaVuSansMono.ttf"
+            if p.is_file():
+                with contextlib.suppress(OSError):
+                    return ImageFont.truetype(str(p), size_px)
+    try:
+        return ImageFont.load_default(size=size_px)
+    except (TypeError, OSError):  # old Pillow or no FreeType: fixed bitmap font
+        return ImageFont.load_default()
+
+
+class _Overlay:
+    """Draws text lines on a frame in a semi-transparent dark box at the top left."""
+
+    def __init__(self, height: int, scale: float, alpha: float = 0.6):
+        self.size = max(10, int(round(height * scale)))
+        self.font = _load_font(self.size)
+        self.line_h = int(round(self.size * 1.25))
+        self.pad = max(3, self.size // 2)
+        self.margin = max(2, self.size // 2)
+        self.stripe = max(2, self.size // 4)
+        self.alpha = float(alpha)
+
+    def draw(self, frame: np.ndarray, lines: list[str], ok: bool | None) -> None:
+        """Draw ``lines`` onto ``frame`` (H, W, 3) uint8 in place; ``ok`` picks the colour."""
+        from PIL import Image, ImageDraw
+
+        if not lines and ok is None:
+            return
+        colour = NEUTRAL_RGB if ok is None else (OK_RGB if ok else FAIL_RGB)
+        widths = [self.font.getbbox(t)[2] if t else 0 for t in lines]
+        text_w = max(widths, default=0)
+        box_w = self.stripe + 2 * self.pad + max(text_w, self.size)
+        box_h = 2 * self.pad + max(len(lines), 1) * self.line_h
+        h, w = frame.shape[:2]
+        x0, y0 = self.margin, self.margin
+        x1, y1 = min(w, x0 + box_w), min(h, y0 + box_h)
+        if x1 <= x0 or y1 <= y0:
+            return
+        region = frame[y0:y1, x0:x1]
+        region[:] = (region.astype(np.float32) * (1.0 - self.alpha)).astype(np.uint8)
+        region[:, :self.stripe] = colour
+        img = Image.fromarray(np.ascontiguousarray(region))
+        draw = ImageDraw.Draw(img)
+        tx = self.stripe + self.pad
+        for i, text in enumerate(lines):
+            draw.text((tx, self.pad + i * self.line_h), text, font=self.font, fill=colour)
+        region[:] = np.asarray(img)
+
+
+# --------------------------------------------------------------------------------------------
+# the pass
+
+
+def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
+                out_path: pathlib.Path | str, *,
+                bead_site: str = "work_frame",
+                bead_points: np.ndarray | None = None,
+                bead_count: np.ndarray | None = None,
+                overlay: Sequence[Sequence[str]] | None = None,
+                overlay_ok: Sequence[bool] | None = None,
+                settings: VideoSettings = VideoSettings(),
+                progress: ProgressFn | None = None) -> RenderStats:
+    """Render a joint trajectory to an H.264 MP4, one video frame per row of ``qpos``.
+
+    Per frame: ``data.qpos = qpos[i]``, ``mj_kinematics`` + ``mj_comPos`` + ``mj_camlight``
+    (cameras and lights are placed by ``mj_camlight``; no dynamics are computed), scene
+    update, the bead laid so far (capsules between consecutive laid ``bead_points``, moved
+    with ``bead_site``'s current pose), render, overlay text, encode. The MP4 is written to a
+    temporary file next to ``out_path`` and moved onto it with ``os.replace`` only on
+    success; on any error (or Ctrl-C) the temporary file is removed and an existing
+    ``out_path`` is left untouched.
+
+    Args:
+        model: the MuJoCo model. Its offscreen buffer (``model.vis.global_.offwidth/offheight``)
+            is enlarged in place if smaller than the frame.
+        times: (F,) frame times (s), non-decreasing. Used for validation only: the video plays
+            frame ``i`` at ``i / settings.fps``, so resample to ``1 / fps`` spacing beforehand for
+            real-time playback (a warning is logged otherwise).
+        qpos: (F, model.nq) joint positions per frame (rad / m, MuJoCo's qpos layout).
+        out_path: the ``.mp4`` to write; its directory is created if missing.
+        bead_site: name of the site whose frame the bead points are expressed in (e.g. the
+            workpiece frame; the part may move with a positioner).
+        bead_points: (K, 3) seam points in the ``bead_site`` frame (m), in weld order. ``None``
+            draws no bead.
+        bead_count: (F,) how many of ``bead_points`` are laid at each frame, in [0, K]; a
+            fractional part extends the bead partway to the next point. ``None`` -> all K laid
+            in every frame.
+        overlay: per-frame text lines (``overlay[i]`` is a list of strings; a single string is
+            split on newlines). ``None`` -> no text.
+        overlay_ok: per-frame status: text and stripe green when True, red when False.
+        settings: size, camera, flags, bead look and encoder settings.
+        progress: called as ``progress(frames_done, frames_total)`` after every frame (see
+            :func:`default_progress`).
+
+    Returns:
+        RenderStats with the frame count, the wall-clock seconds and the throughput (frames/s).
+
+    Raises:
+        InputError: bad shapes, unknown camera or site, odd frame size, ...
+        RuntimeError: the GL context could not be created (set ``MUJOCO_GL=egl`` before
+            importing mujoco on a headless machine) or ffmpeg failed.
+    """
+    import imageio.v2 as imageio  # imported lazily: heavy and only needed here
+
+    t_start = time.perf_counter()
+    _check_settings(settings)
+    times = np.asarray(times, dtype=float)
+    qpos = np.asarray(qpos, dtype=float)
+    if times.ndim != 1 or times.size == 0:
+        raise InputError(f"times must be a non-empty (F,) array, got shape {times.shape}")
+    nframes = times.size
+    if qpos.shape != (nframes, model.nq):
+        raise InputError(f"qpos must have shape (F, nq) = ({nframes}, {model.nq}), "
+                         f"got {qpos.shape}")
+    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(qpos))):
+        raise InputError("times and qpos must be finite")
+    if nframes > 1:
+        dt = np.diff(times)
+        if np.any(dt < 0):
+            raise InputError("times must be non-decreasing")
+        med = float(np.median(dt))
+        if med > 0 and abs(med * settings.fps - 1.0) > 0.05:
+            logger.warning("frame spacing %.4g s does not match 1/fps = %.4g s: the video plays "
+                           "at %.3gx real time", med, 1.0 / settings.fps,
+                           1.0 / (med * settings.fps))
+
+    bead: _Bead | None = None
+    if bead_points is not None:
+        pts = np.asarray(bead_points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+            raise InputError(f"bead_points must be a finite (K, 3) array, got shape {pts.shape}")
+        if bead_count is None:
+            counts = np.full(nframes, float(len(pts)))
+        else:
+            counts = np.asarray(bead_count, dtype=float)
+            if counts.shape != (nframes,) or not np.all(np.isfinite(counts)):
+                raise InputError(f"bead_count must be a finite ({nframes},) array, "
+                                 f"got shape {counts.shape}")
+            if np.any(counts < 0) or np.any(counts > len(pts)):
+                raise InputError(f"bead_count must lie in [0, {len(pts)}]")
+        if len(pts):
+            bead = _Bead(model, bead_site, pts, counts, settings.bead_radius, settings.bead_rgba)
+    elif bead_count is not None:
+        raise InputError("bead_count given without bead_points")
+
+    if overlay is not None and len(overlay) != nframes:
+        raise InputError(f"overlay has {len(overlay)} entries for {nframes} frames")
+    if overlay_ok is not None and len(overlay_ok) != nframes:
+        raise InputError(f"overlay_ok has {len(overlay_ok)} entries for {nframes} frames")
+
+    camera = _resolve_camera(model, settings)
+    out_path = pathlib.Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    _ensure_offscreen_buffer(model, settings.width, settings.height)
+
+    data = mujoco.MjData(model)
+    try:
+        renderer = mujoco.Renderer(model, settings.height, settings.width,
+                                   max_geom=settings.max_geom)
+    except Exception as exc:
+        raise RuntimeError(
+            f"could not create the MuJoCo offscreen renderer ({exc}); on a headless machine set "
+            f"MUJOCO_GL=egl (current: {os.environ.get('MUJOCO_GL', 'unset')}) before importing "
+            "mujoco") from exc
+
+    text = _Overlay(settings.height, settings.font_scale) \
+        if (overlay is not None or overlay_ok is not None) else None
+    flags = renderer.scene.flags
+    fd, tmp_name = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.stem}.",
+                                    suffix=".tmp.mp4")
+    os.close(fd)
+    tmp = pathlib.Path(tmp_name)
+    writer = None
+    try:
+        writer = imageio.get_writer(
+            tmp, format="FFMPEG", mode="I", fps=settings.fps, codec="libx264",
+            quality=float(settings.quality), macro_block_size=2, pixelformat="yuv420p",
+            ffmpeg_log_level="error", output_params=["-preset", settings.preset])
+        frame = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
+        for i in range(nframes):
+            data.qpos[:] = qpos[i]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)    # subtree COMs, needed by mj_camlight
+            mujoco.mj_camlight(model, data)  # camera/light poses: mj_kinematics leaves them stale
+            renderer.update_scene(data, camera=camera)
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = settings.reflections
+            if bead is not None:
+                bead.add_to_scene(data, renderer.scene, i)
+            renderer.render(out=frame)
+            if text is not None:
+                text.draw(frame,
+                          _overlay_lines(overlay[i]) if overlay is not None else [],
+                          None if overlay_ok is None else bool(overlay_ok[i]))
+            writer.append_data(frame)
+            if progress is not None:
+                progress(i + 1, nframes)
+        writer.close()
+        writer = None
+        os.replace(tmp, out_path)
+    except BaseException:
+        if writer is not None:
+            with contextlib.suppress(Exception):
+                writer.close()
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+    finally:
+        renderer.close()
+    seconds = time.perf_counter() - t_start
+    stats = RenderStats(frames=nframes, seconds=seconds, fps=nframes / seconds)
+    logger.info("rendered %d frames to %s in %.1f s (%.1f frames/s)",
+                nframes, out_path, seconds, stats.fps)
+    return stats
+
+
+# --------------------------------------------------------------------------------------------
+# progress and stills
+
+
+def default_progress(total: int, *, label: str = "render",
+                     stream=None) -> ProgressFn:
+    """A ``progress(done, total)`` callback printing a progress bar to stderr.
+
+    On a TTY the bar is redrawn in place (``\\r``, at most ~10 times a second, and at the end);
+    otherwise one plain line is written every 10 %. ``total`` is the expected frame count (the
+    callback's own ``total`` argument wins if given).
+    """
+    out = stream if stream is not None else sys.stderr
+    tty = bool(getattr(out, "isatty", lambda: False)())
+    t0 = time.perf_counter()
+    state = {"last_draw": 0.0, "last_decile": -1}
+
+    def _cb(done: int, total_now: int | None = None) -> None:
+        n = max(int(total_now or total), 1)
+        now = time.perf_counter()
+        el = now - t0
+        rate = done / el if el > 0 else 0.0
+        eta = (n - done) / rate if rate > 0 else float("nan")
+        frac = min(max(done / n, 0.0), 1.0)
+        if tty:
+            if done < n and now - state["last_draw"] < 0.1:
+                return
+            state["last_draw"] = now
+            width = 30
+            fill = int(round(frac * width))
+            eta_s = f"{eta:5.0f}s" if math.isfinite(eta) else "    ?s"
+            out.write(f"\r{label} [{'#' * fill}{'.' * (width - fill)}] {100 * frac:5.1f}% "
+                      f"{done}/{n} {rate:5.1f} fps ETA {eta_s}")
+            if done >= n:
+                out.write("\n")
+            out.flush()
+        else:
+            decile = int(frac * 10)
+            if decile > state["last_decile"] or done >= n:
+                if done >= n and state["last_decile"] >= 10:
+                    return
+                state["last_decile"] = 10 if done >= n else decile
+                out.write(f"{label}: {100 * frac:.0f}% ({done}/{n} frames, {rate:.1f} frames/s, "
+                          f"{el:.1f} s)\n")
+                out.flush()
+
+    return _cb
+
+
+def extract_frames(mp4_path: pathlib.Path | str, times_s: Sequence[float] | np.ndarray,
+                   out_dir: pathlib.Path | str) -> list[pathlib.Path]:
+    """Write PNG stills of an MP4 at the given video times, for looking at single frames.
+
+    Args:
+        mp4_path: the video.
+        times_s: video times (s from the first frame); frame ``round(t * fps)`` is taken,
+            clamped to the last frame.
+        out_dir: directory for ``<stem>_t<time>s_f<frame>.png`` (created if missing).
+
+    Returns:
+        The written PNG paths, in the order of ``times_s``.
+    """
+    import imageio.v2 as imageio
+    import imageio.v3 as iio
+
+    mp4_path = pathlib.Path(mp4_path)
+    if not mp4_path.is_file():
+        raise InputError(f"no such video: {mp4_path}")
+    ts = np.atleast_1d(np.asarray(times_s, dtype=float))
+    if ts.ndim != 1 or not np.all(np.isfinite(ts)) or np.any(ts < 0):
+        raise InputError("times_s must be finite, non-negative seconds")
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    reader = imageio.get_reader(mp4_path, format="FFMPEG")
+    try:
+        fps = float(reader.get_meta_data().get("fps") or 0.0)
+        if fps <= 0:
+            raise InputError(f"{mp4_path}: unknown frame rate")
+        wanted = np.round(ts * fps).astype(int)
+        need = set(wanted.tolist())
+        top = max(need)
+        got: dict[int, np.ndarray] = {}
+        last_i, last = -1, None
+        for i, im in enumerate(reader):
+            last_i, last = i, im
+            if i in need:
+                got[i] = np.asarray(im)
+            if i >= top:
+                break
+    finally:
+        reader.close()
+    if last is None:
+        raise InputError(f"{mp4_path}: no frames")
+
+    paths: list[pathlib.Path] = []
+    for t, idx in zip(ts, wanted):
+        fi = int(idx) if int(idx) <= last_i else last_i
+        im = got.get(fi, last if fi == last_i else None)
+        p = out_dir / f"{mp4_path.stem}_t{t:.3f}s_f{fi:05d}.png"
+        fd, tmp_name = tempfile.mkstemp(dir=out_dir, prefix=f".{p.stem}.", suffix=".tmp.png")
+        os.close(fd)
+        try:
+            iio.imwrite(tmp_name, im, extension=".png")
+            os.replace(tmp_name, p)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp_name)
+            raise
+        paths.append(p)
+    return paths

@@ -1,0 +1,196 @@
+"""Tests of dualweld_sim.render: MP4 rendering (tiny, offscreen) and the matplotlib plots."""
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import dataclasses  # noqa: E402
+
+import imageio.v2 as imageio  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from dualweld_sim.errors import InputError  # noqa: E402
+from dualweld_sim.render import (VideoSettings, default_progress, extract_frames,  # noqa: E402
+                                 plot_joints, plot_series, plot_tool_paths, render_pass)
+from dualweld_sim.render.video import _Bead, _simplify_polyline  # noqa: E402
+
+ARM_XML = """
+<mujoco model="tiny_cell">
+  <visual><global offwidth="64" offheight="48"/></visual>
+  <worldbody>
+    <light pos="0 0 2" dir="0 0 -1"/>
+    <geom type="plane" size="1 1 0.01" rgba="0.25 0.25 0.3 1"/>
+    <camera name="weld_cam" pos="0.3 -0.9 0.7" xyaxes="1 0 0 0 0.6 0.8"/>
+    <body name="table" pos="0.35 0 0.05">
+      <joint name="turn" type="hinge" axis="0 0 1"/>
+      <geom type="box" size="0.12 0.12 0.05" rgba="0.4 0.4 0.45 1"/>
+      <site name="work_frame" pos="0 0 0.05"/>
+    </body>
+    <body name="link1" pos="-0.2 0 0.05">
+      <joint name="j1" type="hinge" axis="0 0 1"/>
+      <geom type="capsule" fromto="0 0 0 0.2 0 0.2" size="0.02" rgba="0.2 0.4 0.8 1"/>
+      <body name="link2" pos="0.2 0 0.2">
+        <joint name="j2" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.015" rgba="0.9 0.9 0.2 1"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+W, H, F = 160, 120, 10
+SMALL = VideoSettings(width=W, height=H, fps=10, quality=5, bead_radius=0.012)
+
+
+@pytest.fixture(scope="module")
+def model() -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(ARM_XML)
+
+
+def _traj(model, n=F):
+    t = np.arange(n) / 10.0
+    q = np.zeros((n, model.nq))
+    q[:, 1] = np.linspace(0.0, 0.6, n)
+    q[:, 2] = np.linspace(0.0, -0.4, n)
+    return t, q
+
+
+def _seam(k=40):
+    s = np.linspace(-0.1, 0.1, k)
+    return np.stack([s, 0.05 * np.sin(20 * s), np.zeros(k)], axis=1)
+
+
+def _read(path):
+    with imageio.get_reader(path, format="FFMPEG") as r:
+        return [np.asarray(f) for f in r]
+
+
+def test_render_pass_writes_mp4(model, tmp_path):
+    t, q = _traj(model)
+    out = tmp_path / "pass.mp4"
+    seen = []
+    stats = render_pass(model, t, q, out, bead_points=_seam(),
+                        bead_count=np.linspace(0, 40, F), settings=SMALL,
+                        overlay=[[f"t = {x:.1f} s", "ok"] for x in t],
+                        overlay_ok=[True] * F, progress=lambda i, n: seen.append((i, n)))
+    assert out.is_file() and out.stat().st_size > 0
+    frames = _read(out)
+    assert len(frames) == F
+    assert frames[0].shape == (H, W, 3)
+    assert stats.frames == F and stats.seconds > 0 and stats.fps > 0
+    assert seen[-1] == (F, F) and len(seen) == F
+    # the model's offscreen buffer was enlarged to fit the frame
+    assert model.vis.global_.offwidth >= W and model.vis.global_.offheight >= H
+    assert [p.name for p in tmp_path.iterdir()] == ["pass.mp4"]
+
+    stills = extract_frames(out, [0.0, 0.5, 99.0], tmp_path / "stills")
+    assert len(stills) == 3 and all(p.is_file() and p.stat().st_size > 0 for p in stills)
+    assert imageio.imread(stills[0]).shape == (H, W, 3)
+    assert stills[2].name.endswith(f"f{F - 1:05d}.png")  # clamped to the last frame
+
+
+def test_bead_and_overlay_change_pixels(model, tmp_path):
+    # two frames at the same pose: bead 0 points laid vs all laid; then the same with text
+    t = np.array([0.0, 0.1])
+    q = np.zeros((2, model.nq))
+    seam = _seam()
+    out = tmp_path / "bead.mp4"
+    render_pass(model, t, q, out, bead_points=seam, bead_count=np.array([0, len(seam)]),
+                settings=SMALL)
+    f0, f1 = _read(out)
+    assert np.abs(f0.astype(int) - f1.astype(int)).sum(axis=2).astype(bool).sum() > 50
+
+    out2 = tmp_path / "text.mp4"
+    render_pass(model, t, q, out2, overlay=[[], ["CHECK FAILED", "clearance"]],
+                overlay_ok=[True, False], settings=SMALL)
+    g0, g1 = _read(out2)
+    diff = np.abs(g0.astype(int) - g1.astype(int)).sum(axis=2) > 30
+    assert diff.sum() > 50
+    assert diff[: H // 2].sum() > 0.9 * diff.sum()  # the text box is at the top left
+
+
+def test_free_camera_and_moving_part(model, tmp_path):
+    t, q = _traj(model, 3)
+    q[:, 0] = [0.0, 0.5, 1.0]  # the table (and the bead on it) turns
+    out = tmp_path / "free.mp4"
+    st = render_pass(model, t, q, out, bead_points=_seam(),
+                     settings=dataclasses.replace(SMALL, camera=None, lookat=(0.2, 0, 0.1)))
+    assert st.frames == 3 and len(_read(out)) == 3
+
+
+def test_bad_camera_raises_clearly_and_leaves_nothing(model, tmp_path):
+    t, q = _traj(model, 3)
+    out = tmp_path / "bad.mp4"
+    with pytest.raises(InputError, match="no_such_cam"):
+        render_pass(model, t, q, out, settings=dataclasses.replace(SMALL, camera="no_such_cam"))
+    with pytest.raises(InputError, match="qpos"):
+        render_pass(model, t, q[:, :2], out, settings=SMALL)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
+def test_failure_mid_render_removes_temp_file(model, tmp_path, exc):
+    t, q = _traj(model, 6)
+    out = tmp_path / "partial.mp4"
+    out.write_bytes(b"old")
+
+    def boom(i, n):
+        if i == 3:
+            raise exc("stop")
+
+    with pytest.raises(exc):
+        render_pass(model, t, q, out, settings=SMALL, progress=boom)
+    assert [p.name for p in tmp_path.iterdir()] == ["partial.mp4"]
+    assert out.read_bytes() == b"old"  # the previous file is untouched
+
+
+def test_bead_decimation_never_overflows(model):
+    pts = np.cumsum(np.random.default_rng(0).normal(size=(500, 3)) * 0.01, axis=0)
+    bead = _Bead(model, "work_frame", pts, np.array([500.0]), 0.004, (1, 0, 0, 1))
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 20)
+    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(),
+                           mujoco.mjtCatBit.mjCAT_ALL, scene)
+    added = bead.add_to_scene(data, scene, 0)
+    assert 0 < added <= 20 and scene.ngeom <= scene.maxgeom
+
+
+def test_simplify_polyline_and_partial_bead(model):
+    line = np.stack([np.linspace(0, 1, 101), np.zeros(101), np.zeros(101)], axis=1)
+    assert list(_simplify_polyline(line, 1e-6)) == [0, 100]
+    bead = _Bead(model, "work_frame", line, np.array([50.5]), 0.004, (1, 0, 0, 1))
+    poly = bead.local_polyline(50.5)
+    np.testing.assert_allclose(poly[0], line[0])
+    np.testing.assert_allclose(poly[-1], [0.495, 0, 0])
+    assert len(bead.local_polyline(0)) == 0 and len(bead.local_polyline(1)) == 1
+
+
+def test_default_progress_non_tty(capsys):
+    cb = default_progress(20)
+    for i in range(1, 21):
+        cb(i, 20)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert 5 <= len(err) <= 11 and "100%" in err[-1]
+
+
+def test_plots_write_pngs(tmp_path):
+    t = np.linspace(0, 4, 81)
+    q = np.stack([0.3 * np.sin(t + k) for k in range(6)], axis=1)
+    names = [f"J{k + 1}" for k in range(6)]
+    lim = np.full(6, np.pi / 2)
+    paths = plot_joints(t, q, names, -lim, lim, np.full(6, 1.0), tmp_path, "arm1", "Arm 1",
+                        amax=np.full(6, 2.0),
+                        segments=[("approach", 0, 1), ("weld arc 1", 1, 3), ("retract", 3, 4)])
+    assert [p.name for p in paths] == ["arm1_displacement.png", "arm1_velocity.png",
+                                       "arm1_acceleration.png"]
+    p2 = plot_tool_paths({"arm 1": np.c_[t, np.sin(t), 0 * t] * 0.1,
+                          "arm 2": np.c_[t, np.cos(t), t] * 0.1}, tmp_path / "paths.png", "paths")
+    p3 = plot_series(t, {"position": 1e-6 + t * 1e-4, "zero": 0 * t}, tmp_path / "err.png",
+                     "error (m)", "path error", logy=True, limit=2e-4)
+    for p in [*paths, p2, p3]:
+        assert p.is_file() and p.stat().st_size > 1000
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(x.name for x in tmp_path.iterdir()) == sorted(
+        [p.name for p in paths] + ["paths.png", "err.png"])
