@@ -398,12 +398,13 @@ def _converge(cell: RedundantCell, q: np.ndarray, tg: _Targets, opts: OurLawOpti
         if it == opts.max_iter:
             break
         q = q + st.dq
+    history = np.asarray(hist)
     raise ClikNotConverged(
         f"sample {sample} (t = {t:.4f} s) did not converge in {opts.max_iter} Newton iterations:"
         f" |e_pos| = {st.e_pos:.3e} m, axis error = {st.e_axis:.3e} rad (tolerances "
-        f"{opts.tol_pos:g} m, {opts.tol_axis:g} rad); residuals {np.array2string(np.asarray(hist), precision=2)}",
-        t=t, sample=sample, target=tg.p, best_q=q, residual=float(hist[-1]),
-        history=np.asarray(hist))
+        f"{opts.tol_pos:g} m, {opts.tol_axis:g} rad); residual per iteration "
+        f"{np.array2string(history, precision=2)}; q = {np.array2string(q, precision=4)} rad",
+        t=t, sample=sample, target=tg.p, best_q=q, residual=float(hist[-1]), history=history)
 
 
 #: robot seed postures for the start search (rad): torch down over a point in front

@@ -1,0 +1,346 @@
+"""The FD-V8 welding robot with a one-axis rotary positioner (My, Tung, Bien & Le), standard DH.
+
+Frames (all right-handed, metres, radians):
+
+* ``B`` -- the robot base frame, also the cell's world frame: origin on the floor on the J1 axis,
+  z up, x the direction the arm points at q = 0.
+* DH frames 1..6 of the robot (standard DH, eq. (1) of the paper); frame 6 is the **torch frame**:
+  origin at the torch tip (TCP), z along the torch axis, pointing out of the nozzle into the work.
+* ``P0`` -- the positioner's DH base frame, z along the positioner axis; ``P1`` its DH frame 1.
+* ``W`` -- the positioner table frame ``work_frame`` that carries the workpiece and the seam:
+  x along the positioner axis, origin on the axis at the table face; it turns with the table.
+
+How Table I was read (the extraction is garbled; lengths are kept exactly as printed):
+
+====  =========  =========  ==========  =======  ===============================================
+row   theta_i    d_i (m)    a_i (m)     alpha_i  reading
+====  =========  =========  ==========  =======  ===============================================
+1     q1         d1 = 0.45  a1 = 0.16   -pi/2    d1 is not given in the text: **assumed** 0.45
+2     q2 - pi/2  0          a2 = 0.615  0        offset -pi/2: upper arm vertical at q2 = 0
+3     q3         0          a3 = 0.125  -pi/2
+4     q4         d4 = 0.65  0           +pi/2    the table prints "d1" here; the text lists d4
+5     q5         0          a5 = 0      -pi/2    spherical wrist (axes 4, 5, 6 meet)
+6     q6         d6 = 0.475 0           -pi/4    torch: TCP on the J6 axis 0.475 m from the wrist
+                                                 centre, torch axis bent 45 deg off the J6 axis
+E     q7         d7 = 0.45  0 (a7)      --       the positioner, its own one-joint chain (below)
+====  =========  =========  ==========  =======  ===============================================
+
+* Row 6's alpha = -pi/4 is read as the bend of a 45-degree torch neck whose TCP lies on the J6
+  axis (the common design: turning J6 leaves the TCP in place). The usual industrial wrist has
+  alpha6 = 0; ``make_fdv8(torch_tilt=0.0)`` gives the straight-torch variant.
+* Row E (q7, d7, a7, -pi/2) is the positioner. It is modelled as its own chain: one revolute
+  joint whose axis is horizontal, along world -x, 1.54 m in front of the robot at a height of
+  0.40 m (**assumed**: the paper gives no placement). d7 = 0.45 m is read as the offset along the
+  axis from the positioner's headstock frame P0 to the table face (origin of W); a7 is unknown
+  and set to 0. The table faces the robot, so the helix of eq. (14) (x_W = 0.01..0.17 m) lies
+  between the table and the robot, its top at about (1.0, 0, 0.7) m in B.
+* Joint order of the unified 7-vector: ``q = [J1..J6, P]`` -- the six robot joints first, the
+  positioner last (Table I's q7). The paper's text puts the positioner first; we follow the table.
+
+Joint ranges and speeds: the FD-V8 ranges of J1..J3 are those quoted for the OTC Daihen FD-V8
+(J1 +-170, J2 -155..+90, J3 -170..+190 deg); the wrist ranges and all speeds are **assumptions**
+of the order of published figures for 6-8 kg arc-welding arms, not read from a datasheet (none is
+available to us), mapped onto our DH sign conventions (q2 > 0 leans the upper arm forward,
+q3 > 0 lowers the forearm, q5 > 0 bends the flange down at the home pose).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import InputError
+from ..kinematics.dh import DHChain, DHConvention, DHRow
+from .arm import JointLimits
+
+# ---------------------------------------------------------------------------------------------
+# Table I numbers (metres, radians). Module-level so the MJCF generator can use them.
+# ---------------------------------------------------------------------------------------------
+#: J2 axis height above the floor (base frame B). Not given in the paper: assumed.
+D1 = 0.45
+A1 = 0.16
+A2 = 0.615
+A3 = 0.125
+D4 = 0.65
+A5 = 0.0
+#: wrist centre to torch tip (TCP), along the J6 axis
+D6 = 0.475
+#: positioner headstock frame P0 to the table face, along the positioner axis
+D7 = 0.45
+#: Table I row 6 alpha: the torch axis is bent this much (about x6) off the J6 axis
+TORCH_TILT = -np.pi / 4
+#: joint-2 zero offset: theta2 = q2 - pi/2 puts the upper arm vertical at q2 = 0
+THETA2_OFFSET = -np.pi / 2
+#: wrist centre to the tool-mounting flange along J6 (visual only, for the MJCF model): assumed
+WRIST_TO_FLANGE = 0.10
+
+#: origin of the positioner frame P0 in B (m): 1.54 m in front of J1, axis 0.40 m above the floor
+POSITIONER_ORIGIN = np.array([1.54, 0.0, 0.40])
+#: orientation of P0 in B: z0 (the axis) = -x_B (the table faces the robot), x0 = +z_B (up)
+R_B_P0 = np.array([[0.0, 0.0, -1.0],
+                   [0.0, 1.0, 0.0],
+                   [1.0, 0.0, 0.0]])
+#: orientation of W in P1: x_W = z_P1 (the axis), z_W = x_P1 (up at q7 = 0), y_W = -y_P1
+R_P1_W = np.array([[0.0, 0.0, 1.0],
+                   [0.0, -1.0, 0.0],
+                   [1.0, 0.0, 0.0]])
+
+ROBOT_JOINT_NAMES = ("J1", "J2", "J3", "J4", "J5", "J6")
+POSITIONER_JOINT_NAMES = ("P1",)
+
+#: robot ranges (deg), our DH sign conventions. J1-J3: FD-V8 figures; J4-J6: assumed.
+ROBOT_RANGES_DEG = ((-170.0, 170.0), (-155.0, 90.0), (-170.0, 190.0),
+                    (-170.0, 170.0), (-140.0, 140.0), (-205.0, 205.0))
+#: robot maximum joint speeds (deg/s): assumed (order of 6-8 kg arc-welding arms)
+ROBOT_SPEEDS_DEG_S = (210.0, 210.0, 220.0, 410.0, 410.0, 610.0)
+#: positioner: an endless-turn table modelled as +-3 turns (cable limit), 150 deg/s: assumed
+POSITIONER_RANGES_DEG = ((-1080.0, 1080.0),)
+POSITIONER_SPEEDS_DEG_S = (150.0,)
+
+
+class DHRowNumbers(NamedTuple):
+    """One standard-DH row: T = Rz(q + theta_offset) Tz(d) Tx(a) Rx(alpha); m and rad."""
+
+    name: str
+    d: float
+    a: float
+    alpha: float
+    theta_offset: float
+
+
+def robot_dh_rows(torch_tilt: float = TORCH_TILT) -> tuple[DHRowNumbers, ...]:
+    """The six standard-DH rows of the FD-V8 with its torch (row 6 ends at the torch tip)."""
+    return (
+        DHRowNumbers("J1", D1, A1, -np.pi / 2, 0.0),
+        DHRowNumbers("J2", 0.0, A2, 0.0, THETA2_OFFSET),
+        DHRowNumbers("J3", 0.0, A3, -np.pi / 2, 0.0),
+        DHRowNumbers("J4", D4, 0.0, np.pi / 2, 0.0),
+        DHRowNumbers("J5", 0.0, A5, -np.pi / 2, 0.0),
+        DHRowNumbers("J6", D6, 0.0, float(torch_tilt), 0.0),
+    )
+
+
+def positioner_dh_rows() -> tuple[DHRowNumbers, ...]:
+    """The positioner's single standard-DH row (P0 -> P1): the table face d7 along the axis."""
+    return (DHRowNumbers("P1", D7, 0.0, 0.0, 0.0),)
+
+
+def positioner_base_pose() -> np.ndarray:
+    """T_B_P0 (4, 4): the positioner's DH base frame in the robot base frame (m)."""
+    T = np.eye(4)
+    T[:3, :3] = R_B_P0
+    T[:3, 3] = POSITIONER_ORIGIN
+    return T
+
+
+def work_in_table_pose() -> np.ndarray:
+    """T_P1_W (4, 4): the table frame W in the positioner's last DH frame (pure rotation)."""
+    T = np.eye(4)
+    T[:3, :3] = R_P1_W
+    return T
+
+
+def _chain(rows: tuple[DHRowNumbers, ...], T_base: np.ndarray | None = None,
+           T_flange: np.ndarray | None = None) -> DHChain:
+    dh = tuple(DHRow(alpha=r.alpha, a=r.a, d=r.d, theta_offset=r.theta_offset) for r in rows)
+    return DHChain(rows=dh, convention=DHConvention.STANDARD,
+                   T_base=np.eye(4) if T_base is None else T_base,
+                   T_flange=np.eye(4) if T_flange is None else T_flange)
+
+
+@dataclass(frozen=True)
+class SerialModel:
+    """A named serial chain with joint ranges (rad) and speed limits (rad/s)."""
+
+    name: str
+    chain: DHChain
+    limits: JointLimits
+    joint_names: tuple[str, ...]
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        n = self.chain.n
+        for field_name in ("lower", "upper", "max_speed"):
+            v = getattr(self.limits, field_name)
+            if np.shape(v) != (n,):
+                raise InputError(f"{self.name}: limits.{field_name} must have shape ({n},), "
+                                 f"got {np.shape(v)}")
+        if len(self.joint_names) != n:
+            raise InputError(f"{self.name}: {n} joints but {len(self.joint_names)} names")
+        if np.any(self.limits.lower >= self.limits.upper):
+            raise InputError(f"{self.name}: every lower limit must be below its upper limit")
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.chain.n
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.limits.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.limits.upper
+
+    @property
+    def max_speed(self) -> np.ndarray:
+        return self.limits.max_speed
+
+
+def make_fdv8(torch_tilt: float = TORCH_TILT) -> SerialModel:
+    """The FD-V8 arm with its torch: ``chain.fk(q)`` is the torch frame (TCP) in B."""
+    return SerialModel(
+        name="fdv8",
+        chain=_chain(robot_dh_rows(torch_tilt)),
+        limits=JointLimits.from_deg(list(ROBOT_RANGES_DEG), list(ROBOT_SPEEDS_DEG_S)),
+        joint_names=ROBOT_JOINT_NAMES,
+        description="OTC FD-V8 6R welding robot with a 45-deg torch (My et al., Table I, "
+                    "standard DH); see dualweld_sim/robots/fdv8.py for the reading",
+    )
+
+
+def make_positioner() -> SerialModel:
+    """The one-axis rotary positioner: ``chain.fk(q)`` is the table frame W in B."""
+    return SerialModel(
+        name="fdv8_positioner",
+        chain=_chain(positioner_dh_rows(), positioner_base_pose(), work_in_table_pose()),
+        limits=JointLimits.from_deg(list(POSITIONER_RANGES_DEG), list(POSITIONER_SPEEDS_DEG_S)),
+        joint_names=POSITIONER_JOINT_NAMES,
+        description="one-axis rotary positioner, horizontal axis along -x_B (assumed placement)",
+    )
+
+
+def _inv_T(T: np.ndarray) -> np.ndarray:
+    """Inverse of rigid transforms (..., 4, 4)."""
+    R = T[..., :3, :3]
+    Rt = np.swapaxes(R, -1, -2)
+    out = np.zeros_like(T)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+class ToolInWork(NamedTuple):
+    """The torch relative to the table: pose T_W_tool (..., 4, 4) and Jacobian (..., 6, 7) in W."""
+
+    T: np.ndarray
+    J: np.ndarray
+
+
+@dataclass(frozen=True)
+class RedundantCell:
+    """Robot + positioner as one redundant 7-DOF system, ``q = [J1..J6, P]`` (rad).
+
+    The task lives in the table frame W: the torch tip pose relative to the turning workpiece.
+    """
+
+    robot: SerialModel
+    positioner: SerialModel
+
+    def __post_init__(self) -> None:
+        if self.positioner.n != 1:
+            raise InputError(f"the positioner must have one joint, got {self.positioner.n}")
+        for m in (self.robot, self.positioner):
+            if m.chain.convention is not DHConvention.STANDARD:
+                raise InputError(f"{m.name}: RedundantCell expects standard-DH chains, "
+                                 f"got {m.chain.convention.value}")
+
+    @property
+    def n(self) -> int:
+        """Number of joints of the unified chain (7)."""
+        return self.robot.n + self.positioner.n
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.robot.joint_names + self.positioner.joint_names
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower joint limits (7,), rad."""
+        return np.concatenate([self.robot.lower, self.positioner.lower])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper joint limits (7,), rad."""
+        return np.concatenate([self.robot.upper, self.positioner.upper])
+
+    @property
+    def max_speed(self) -> np.ndarray:
+        """Maximum joint speeds (7,), rad/s."""
+        return np.concatenate([self.robot.max_speed, self.positioner.max_speed])
+
+    @property
+    def positioner_axis(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit direction (3,) of the positioner axis in B and a point (3,) on it (m)."""
+        T0 = self.positioner.chain.T_base
+        return T0[:3, 2].copy(), T0[:3, 3].copy()
+
+    def _check(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != self.n:
+            raise InputError(f"expected joint vectors of length {self.n} ([J1..J6, P]), "
+                             f"got shape {q.shape}")
+        return q
+
+    def fk_work(self, q: np.ndarray) -> np.ndarray:
+        """T_B_W: table frame in B for q (..., 7) -> (..., 4, 4)."""
+        q = self._check(q)
+        return self.positioner.chain.fk(q[..., self.robot.n:])
+
+    def fk_tool(self, q: np.ndarray) -> np.ndarray:
+        """T_B_tool: torch frame in B for q (..., 7) -> (..., 4, 4)."""
+        q = self._check(q)
+        return self.robot.chain.fk(q[..., :self.robot.n])
+
+    def fk_tool_in_work(self, q: np.ndarray) -> np.ndarray:
+        """T_W_tool: torch frame in the table frame W, q (..., 7) rad -> (..., 4, 4), m."""
+        return _inv_T(self.fk_work(q)) @ self.fk_tool(q)
+
+    def tool_in_work(self, q: np.ndarray) -> ToolInWork:
+        """T_W_tool (..., 4, 4) and the relative geometric Jacobian (..., 6, 7) in W.
+
+        The Jacobian maps qdot (rad/s) to the torch tip's velocity relative to the table
+        (rows 0-2, m/s) and the torch's angular velocity relative to the table (rows 3-5, rad/s),
+        both in W coordinates:
+        ``J = blockdiag(R_B_W^T, R_B_W^T) [J_robot(tip), -(a x (p_tip - o_a); a)]``,
+        with a, o_a the positioner axis and a point on it (the table point under the tip moves
+        with a x (p - o_a) per rad/s of the table; the relative velocity subtracts it).
+        """
+        q = self._check(q)
+        nr = self.robot.n
+        chain = self.robot.chain
+        F = chain.frames(q[..., :nr])  # (..., 6, 4, 4), computed once for FK and Jacobian
+        T_B_tool = F[..., -1, :, :] @ chain.T_flange
+        T_B_W = self.positioner.chain.fk(q[..., nr:])
+        p = T_B_tool[..., :3, 3]
+        # standard DH: joint i turns about z of frame i-1 (frame 0 = T_base)
+        base = np.broadcast_to(chain.T_base, F.shape[:-3] + (1, 4, 4))
+        prev = np.concatenate([base, F[..., :-1, :, :]], axis=-3)
+        z, o_r = prev[..., :, :3, 2], prev[..., :, :3, 3]  # (..., 6, 3)
+        Jr = np.concatenate([np.swapaxes(np.cross(z, p[..., None, :] - o_r), -1, -2),
+                             np.swapaxes(z, -1, -2)], axis=-2)  # (..., 6, 6)
+        a, o = self.positioner_axis
+        Jp = np.concatenate([np.cross(a, p - o), np.broadcast_to(a, p.shape)], axis=-1)
+        Jb = np.concatenate([Jr, -Jp[..., :, None]], axis=-1)  # (..., 6, 7) in B coordinates
+        Rt = np.swapaxes(T_B_W[..., :3, :3], -1, -2)
+        J = np.empty_like(Jb)
+        J[..., :3, :] = Rt @ Jb[..., :3, :]
+        J[..., 3:, :] = Rt @ Jb[..., 3:, :]
+        return ToolInWork(T=_inv_T(T_B_W) @ T_B_tool, J=J)
+
+    def jacobian_in_work(self, q: np.ndarray) -> np.ndarray:
+        """Relative geometric Jacobian (..., 6, 7) of the torch in W (see ``tool_in_work``)."""
+        return self.tool_in_work(q).J
+
+    def in_range(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """True where every joint of q (..., 7) lies within its range."""
+        q = self._check(q)
+        return np.all((q >= self.lower - tol) & (q <= self.upper + tol), axis=-1)
+
+
+def make_cell(torch_tilt: float = TORCH_TILT) -> RedundantCell:
+    """The FD-V8 + positioner cell of the paper's numerical example."""
+    return RedundantCell(robot=make_fdv8(torch_tilt), positioner=make_positioner())

@@ -1,0 +1,177 @@
+"""CLIK of the FD-V8 + positioner on the helix of eq. (14): the paper's law and ours."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dualweld_sim.kinematics import clik
+from dualweld_sim.robots import fdv8
+
+HELIX = clik.Helix()
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return fdv8.make_cell()
+
+
+@pytest.fixture(scope="module")
+def q0(cell):
+    return clik.solve_start(cell)
+
+
+@pytest.fixture(scope="module")
+def ours(cell, q0):
+    return clik.our_law(cell, dt=0.01, q0=q0)
+
+
+@pytest.fixture(scope="module")
+def paper(cell, q0):
+    return clik.paper_law(cell, q0, kp=100.0, dt=1e-3)
+
+
+# --- the path and the set torch direction ------------------------------------------------------
+def test_helix_is_eq14_and_its_frame_is_orthonormal():
+    t = np.linspace(0.0, 8.0, 33)
+    p = HELIX.position(t)
+    assert np.allclose(p[:, 0], 0.02 * t + 0.01)
+    assert np.allclose(p[:, 1], 0.3 * np.sin(np.pi * t / 2))
+    assert np.allclose(p[:, 2], 0.3 * np.cos(np.pi * t / 2))
+    h = 1e-6
+    assert np.allclose(HELIX.velocity(t), (HELIX.position(t + h) - HELIX.position(t - h)) / (2 * h),
+                       atol=1e-8)
+    S = HELIX.seam_frame(t)
+    assert np.allclose(np.swapaxes(S, 1, 2) @ S, np.eye(3), atol=1e-12)
+    assert np.allclose(np.linalg.det(S), 1.0)
+    # the normal is the cylinder's outward radial direction (0, y, z) / r
+    assert np.allclose(S[:, :, 1], np.c_[np.zeros_like(t), p[:, 1:]] / 0.3)
+
+
+def test_torch_axis_frame_angles():
+    t = np.linspace(0.0, 8.0, 9)
+    S = HELIX.seam_frame(t)
+    tan, nrm, bn = S[..., 0], S[..., 1], S[..., 2]
+    F0 = clik.torch_axis_frame(HELIX, t)
+    assert np.allclose(F0[..., 2], -nrm)
+    assert np.allclose(np.linalg.det(F0), 1.0)
+    trav, work = np.deg2rad(12.0), np.deg2rad(7.0)
+    a = clik.torch_axis_frame(HELIX, t, travel_angle=trav)[..., 2]
+    assert np.allclose(np.sum(a * tan, -1), np.sin(trav))  # positive travel: leans ahead
+    a = clik.torch_axis_frame(HELIX, t, work_angle=work)[..., 2]
+    assert np.allclose(np.sum(a * bn, -1), -np.sin(work))
+
+
+# --- start -------------------------------------------------------------------------------------
+def test_start_is_on_the_path_downhand_and_in_range(cell, q0):
+    T = cell.fk_tool_in_work(q0)
+    assert np.linalg.norm(T[:3, 3] - HELIX.position(0.0)) < 1e-9
+    assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)  # torch down the normal (0,0,1)
+    assert clik.downhand_deviation(cell, HELIX, np.array([0.0]), q0[None])[0] < 1e-6
+    assert cell.in_range(q0)
+
+
+# --- the paper's law ---------------------------------------------------------------------------
+def test_paper_law_error_is_of_the_papers_order(paper):
+    err = paper.max_path_error
+    print(f"\npaper law eq. (13), Euler 1 ms, Kp = 100: max path error {err:.3e} m "
+          f"({paper.run_time:.2f} s)")
+    assert paper.t[-1] == pytest.approx(8.0) and len(paper.t) == 8001
+    assert paper.path_error[0] < 1e-9  # started on the path
+    # the paper: "0.8 x 10^-3" in the text and "smaller than 0.001 mm" in the conclusion. Read in
+    # mm the two agree (0.8e-6 m); we land within a factor 5 of that reading ...
+    assert 0.8e-6 / 5 < err < 0.8e-6 * 5
+    # ... while 0.8e-3 m (the text's unit) is out of reach of this law at Kp = 100 (docs/fdv8.md)
+    assert err < 0.8e-3 / 100
+    # and it is the Euler error of a law whose continuous solution stays on the path:
+    # about dt r omega^2 / (2 Kp) for the helix's centripetal acceleration r omega^2
+    predicted = 1e-3 * 0.3 * (np.pi / 2) ** 2 / (2 * 100.0)
+    assert 0.5 < err / predicted < 1.2
+
+
+def test_paper_law_error_is_first_order_in_the_step(cell, q0, paper):
+    coarse = clik.paper_law(cell, q0, kp=100.0, dt=2e-3)
+    assert coarse.max_path_error / paper.max_path_error == pytest.approx(2.0, rel=0.05)
+
+
+def test_paper_law_leaves_torch_axis_and_downhand_free(paper):
+    # position only: nothing holds the torch axis or the seam orientation (recorded, not a goal)
+    assert paper.max_axis_error > np.deg2rad(30.0)
+    assert paper.max_downhand_deviation > np.deg2rad(30.0)
+
+
+# --- our law -----------------------------------------------------------------------------------
+def test_our_law_meets_the_targets(cell, ours):
+    s = ours.summary()
+    print("\nour law, 10 ms samples:", {k: s[k] for k in (
+        "max_path_error_m", "max_axis_error_deg", "max_downhand_deviation_deg",
+        "max_speed_ratio", "max_iterations", "run_time_s")})
+    assert ours.q.shape == (801, 7) and ours.path_error.shape == (801,)
+    assert ours.max_path_error <= 1e-6
+    assert np.rad2deg(ours.max_axis_error) <= 0.01
+    assert np.rad2deg(ours.max_downhand_deviation) <= 0.5
+    assert np.all(ours.in_range)
+    # speeds from finite differences of the converged samples at the 10 ms sampling step
+    qdot = np.diff(ours.q, axis=0) / ours.dt
+    assert np.all(np.abs(qdot) <= cell.max_speed)
+    assert np.all(ours.speed_ratio <= 1.0)
+    # the positioner carries the helix: it turns 4 times (eq. (14): 8 s at pi/2 rad/s)
+    assert abs(ours.q[-1, 6] - ours.q[0, 6]) == pytest.approx(4 * np.pi, abs=1e-6)
+
+
+def test_our_law_between_samples(ours):
+    # joints interpolated linearly between 10 ms samples stay within 1 micrometre of the path
+    assert ours.midpoint_path_error.max() < 1e-6
+
+
+def test_our_law_null_space_motion_is_smooth(ours):
+    qdd = np.diff(ours.q, 2, axis=0) / ours.dt ** 2
+    assert np.abs(qdd[:, :6]).max() < 0.1  # rad/s^2: the robot stays nearly still
+    assert np.abs(qdd[:, 6]).max() < 1e-6  # the table turns at a constant rate
+
+
+def test_our_law_with_work_and_travel_angles(cell):
+    work, travel = np.deg2rad(10.0), np.deg2rad(-15.0)
+    res = clik.our_law(cell, dt=0.02, work_angle=work, travel_angle=travel)
+    assert res.max_path_error <= 1e-6
+    assert np.rad2deg(res.max_axis_error) <= 0.01
+    assert np.rad2deg(res.max_downhand_deviation) <= 0.5
+    assert np.all(res.in_range) and np.all(res.speed_ratio <= 1.0)
+
+
+def test_newton_error_decreases_every_iteration_and_iterations_are_bounded(ours):
+    opts = clik.OurLawOptions()
+    assert ours.iterations.max() <= 5 < opts.max_iter
+    for row in ours.residuals:
+        r = row[~np.isnan(row)]
+        assert np.all(np.diff(r) < 0), r
+        assert r[-1] < opts.tol_pos
+
+
+def test_step_independence(cell, q0, ours):
+    coarse = clik.our_law(cell, dt=0.025, q0=q0)
+    assert ours.max_path_error <= 1e-6 and coarse.max_path_error <= 1e-6
+    # the null-space motion is a velocity, so the joint paths agree too (common times)
+    assert np.allclose(coarse.t[::2], ours.t[::5])
+    assert np.abs(coarse.q[::2] - ours.q[::5]).max() < 1e-4
+
+
+def test_non_convergence_raises_with_evidence(cell, q0):
+    with pytest.raises(clik.ClikNotConverged, match="did not converge") as info:
+        clik.our_law(cell, dt=0.01, q0=q0, opts=clik.OurLawOptions(max_iter=1))
+    exc = info.value
+    assert exc.sample == 1 and exc.t == pytest.approx(0.01)
+    assert exc.best_q.shape == (7,) and exc.residual > 1e-9
+    assert len(exc.history) == 2 and exc.history[1] < exc.history[0]
+    assert np.allclose(exc.target, HELIX.position(0.01))
+
+
+def test_adaptive_damping_only_near_singularity():
+    opts = clik.OurLawOptions()
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(5, 7))
+    assert np.allclose(clik._dls(J, opts), np.linalg.pinv(J))  # well conditioned: no damping
+    Js = J.copy()
+    Js[4] = Js[3]  # rank 4
+    P = clik._dls(Js, opts)
+    assert np.all(np.isfinite(P))
+    assert np.abs(P).max() < 1.0 / opts.lambda_max  # bounded by the damping
