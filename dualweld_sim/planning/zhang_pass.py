@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -142,8 +143,18 @@ class _Builder:
         return np.arange(len(q)) * self.dt, q, np.concatenate(self.widx)
 
 
-def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
-    """Plan the coordinated pass of ``scene`` for two copies of ``arm`` (r1 torch, r2 part)."""
+#: every how many samples a candidate branch is probed for clearance
+CLEARANCE_STRIDE = 25
+
+
+def plan_pass(scene: Scene, arm: Arm,
+              clearance: Callable[[np.ndarray], float] | None = None) -> PassPlan:
+    """Plan the coordinated pass of ``scene`` for two copies of ``arm`` (r1 torch, r2 part).
+
+    ``clearance(q (K, 12)) -> m`` measures the smallest distance between bodies that must not
+    touch; with it, IK branches are chosen collision-free first (Zhang & Ouyang's second
+    selection rule), then by speed and joint-limit margin.
+    """
     dt = scene.motion.dt
     w = scene.weld
     vmax = arm.limits.max_speed
@@ -173,6 +184,18 @@ def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
                                           -w.lift * (1.0 - s_app)], axis=-1))
     T_app = T_app @ tf.inv(scene.T_E1_T1)  # (n_app, 4, 4) flange poses, pre -> weld
 
+    def probe(q1: np.ndarray, q2: np.ndarray) -> float:
+        """Clearance along joint paths q1, q2 (K, 6) (either may be a single row)."""
+        if clearance is None:
+            return np.inf
+        K = max(len(np.atleast_2d(q1)), len(np.atleast_2d(q2)))
+        rows = np.hstack([np.broadcast_to(np.atleast_2d(q1), (K, 6)) if len(np.atleast_2d(q1))
+                          == 1 else q1, np.broadcast_to(np.atleast_2d(q2), (K, 6))
+                          if len(np.atleast_2d(q2)) == 1 else q2])
+        return clearance(rows[::CLEARANCE_STRIDE] if K > CLEARANCE_STRIDE else rows)
+
+    r2_first = arm.ik(arcs[0][2][0])
+    q2_guess = r2_first[0] if len(r2_first) else np.zeros(6)
     best1 = None
     starts1 = arm.ik(T_weld1)
     many1 = arm.track(T_app[::-1], starts1) if len(starts1) else None  # weld pose -> lifted
@@ -180,10 +203,13 @@ def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
         res = TrackResult(many1.q[c], many1.branch[c], many1.ok[c], many1.max_step[c])
         usable, ratio = _track_score(arm, res, dt)
         if usable:
-            score = _margin(arm, res.q)
+            c = probe(res.q, q2_guess)
+            score = (c >= scene.limits.min_clearance, _margin(arm, res.q))
             if best1 is None or score > best1[0]:
                 best1 = (score, res.q[::-1])
     failure: PlanFailure | None = None
+    if best1 is not None and not best1[0][0]:
+        notes.append("no torch-robot branch keeps the clearance; taking the farthest from limits")
     if best1 is None:
         cause = "reach" if not arm.ik_branches(T_weld1)[1].any() else "joint_range"
         failure = PlanFailure(0.0, "approach", cause, "r1",
@@ -207,10 +233,12 @@ def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
             res = TrackResult(many.q[c], many.branch[c], many.ok[c], many.max_step[c])
             usable, ratio = _track_score(arm, res, dt)
             if usable:
+                blocked = probe(q1_app[-1], res.q) < scene.limits.min_clearance
                 if n_arc == 0:
-                    key = (ratio, -_margin(arm, res.q))
+                    key = (blocked, ratio, -_margin(arm, res.q))
                 else:
-                    key = (float(np.sum(arm.weights * np.abs(res.q[0] - tracks[-1][-1]))), ratio)
+                    key = (blocked, float(np.sum(arm.weights * np.abs(res.q[0] - tracks[-1][-1]))),
+                           ratio)
                 options.append((key, res.q))
         if not options:
             tracks = []
@@ -220,7 +248,7 @@ def plan_pass(scene: Scene, arm: Arm) -> PassPlan:
         best2 = (None, tracks)
     if best2 is None and failure is None:
         # find the first arc and time that fails, starting from the nearest-to-zero solution
-        sols = arm.ik(first_targets[0], q_ref=np.zeros(6))
+        sols = arm.ik(arcs[0][2][0], q_ref=np.zeros(6))
         t_off = 0.0
         for k, frames, targets in arcs:
             if len(sols) == 0:

@@ -1,0 +1,142 @@
+"""Evaluate a planned and simulated pass against the scene's limits: checks and metrics."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import transforms as tf
+from .check import Check, upper_bound
+from .geometry import CATEGORIES, SampleGeometry
+
+
+@dataclass(frozen=True)
+class PassData:
+    """What the checks read, all SI: times (N,), planned and simulated joints (N, 12), geometry
+    of both, weld index (N,), seam points/normals/tangents in work_frame (M, 3), the torch tip
+    frame in the seam frame, joint limits (12,) and the plan failure (if any)."""
+
+    t: np.ndarray
+    q_plan: np.ndarray
+    q_sim: np.ndarray
+    geo_plan: SampleGeometry
+    geo_sim: SampleGeometry
+    weld_index: np.ndarray
+    seam_p: np.ndarray
+    seam_t: np.ndarray
+    seam_n: np.ndarray
+    T_S_T1: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    vmax: np.ndarray
+    amax: np.ndarray
+
+
+def _seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                            np.ndarray]:
+    """At welding samples: times, tip-to-seam distance (m), downhand and torch-axis angles (rad)."""
+    w = pd.weld_index >= 0
+    idx = pd.weld_index[w]
+    T_u = geo.T_u[w]
+    R_u = T_u[:, :3, :3]
+    p_world = np.einsum("nij,nj->ni", R_u, pd.seam_p[idx]) + T_u[:, :3, 3]
+    dev = np.linalg.norm(geo.tip[w] - p_world, axis=1)
+    n_world = np.einsum("nij,nj->ni", R_u, pd.seam_n[idx])
+    downhand = tf.angle_between(n_world, np.array([0.0, 0.0, 1.0]))
+    # desired torch axis: the seam frame's rotation times the torch attitude's z column
+    t_world = np.einsum("nij,nj->ni", R_u, pd.seam_t[idx])
+    y_world = np.cross(n_world, t_world)
+    R_S = np.stack([t_world, y_world, n_world], axis=-1)
+    axis_des = R_S @ pd.T_S_T1[:3, 2]
+    torch = tf.angle_between(geo.axis[w], axis_des)
+    return pd.t[w], dev, downhand, torch
+
+
+def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
+             plan_failure=None) -> tuple[list[Check], dict]:
+    """All checks (see docs) and the report metrics."""
+    t = pd.t
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    checks: list[Check] = []
+
+    # reach: the plan covers the whole seam
+    if plan_failure is not None:
+        checks.append(Check("reach", False, 1.0, 0.0, "failures", plan_failure.time,
+                            f"{plan_failure.robot} {plan_failure.segment}: {plan_failure.detail}"))
+    else:
+        checks.append(Check("reach", True, 0.0, 0.0, "failures", None,
+                            "every seam sample has an in-range IK solution for both robots"))
+
+    # collisions: penetrating contacts in the simulation, and negative planned clearance
+    depth = max((c.depth for c in contacts), default=0.0)
+    first = min((c.time for c in contacts), default=None)
+    names = sorted({f"{c.geom1} / {c.geom2}" for c in contacts})
+    checks.append(Check("collisions", not contacts, depth * 1e3, 0.0, "mm", first,
+                        "; ".join(names[:10])))
+    # clearance by category (planned geometry, the lower of planned and simulated)
+    min_clear = np.inf
+    for cat in CATEGORIES:
+        c = np.minimum(pd.geo_plan.clearance[cat], pd.geo_sim.clearance[cat])
+        i = int(np.argmin(c))
+        pair = pd.geo_sim.closest[cat][i] if pd.geo_sim.clearance[cat][i] <= \
+            pd.geo_plan.clearance[cat][i] else pd.geo_plan.closest[cat][i]
+        min_clear = min(min_clear, float(c[i]))
+        checks.append(Check(f"clearance_{cat}", bool(c[i] >= limits.min_clearance),
+                            float(c[i]) * 1e3, limits.min_clearance * 1e3, "mm", float(t[i]),
+                            f"closest: {pair[0]} / {pair[1]}" if pair[0] else
+                            "nothing within the 50 mm contact margin"))
+
+    # joint ranges (simulated), speeds and accelerations (planned and simulated)
+    over = np.maximum(pd.q_sim - pd.upper, pd.lower - pd.q_sim)
+    checks.append(upper_bound("joint_range", np.max(over, axis=1), t, 0.0, "deg",
+                              np.rad2deg(1.0), "largest excursion beyond a joint's range (negative: closest approach, inside)"))
+    qd_plan = np.gradient(pd.q_plan, dt, axis=0)
+    qdd_plan = np.gradient(qd_plan, dt, axis=0)
+    qd_sim = np.gradient(pd.q_sim, dt, axis=0)
+    ratio_v = np.max(np.abs(qd_plan) / pd.vmax, axis=1)
+    ratio_vs = np.max(np.abs(qd_sim) / pd.vmax, axis=1)
+    ratio_a = np.max(np.abs(qdd_plan) / pd.amax, axis=1)
+    checks.append(upper_bound("joint_speed", np.maximum(ratio_v, ratio_vs), t, 1.0, "ratio",
+                              detail="max |qdot| / Table-1 speed, planned and simulated"))
+    checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
+                              detail="max |qddot| / assumed acceleration limit, planned"))
+    rest = max(np.abs(qd_plan[0]).max(), np.abs(qd_plan[-1]).max())
+    # one-sided difference at the ends: a C2 rest-to-rest start shows ~1e-4 deg/s here
+    checks.append(Check("rest_at_ends", bool(np.rad2deg(rest) < 0.01), float(np.rad2deg(rest)),
+                        0.01, "deg/s", 0.0, "joint speed at the first and last sample"))
+
+    # seam following, downhand and torch angles while welding
+    tw, dev_p, _, _ = _seam_errors(pd.geo_plan, pd)
+    tw, dev_s, down_s, torch_s = _seam_errors(pd.geo_sim, pd)
+    _, _, down_p, torch_p = _seam_errors(pd.geo_plan, pd)
+    checks.append(upper_bound("planned_seam_deviation", dev_p, tw,
+                              limits.max_planned_seam_deviation, "mm", 1e3))
+    checks.append(upper_bound("seam_deviation", dev_s, tw, limits.max_seam_deviation, "mm", 1e3,
+                              detail="simulated torch tip to seam point"))
+    checks.append(upper_bound("downhand_deviation", np.maximum(down_s, down_p), tw,
+                              limits.max_downhand_deviation, "deg", np.rad2deg(1.0),
+                              detail="seam normal vs vertical, planned and simulated"))
+    checks.append(upper_bound("torch_angle_deviation", np.maximum(torch_s, torch_p), tw,
+                              limits.max_torch_angle_deviation, "deg", np.rad2deg(1.0),
+                              detail="torch axis vs its set work/travel angles"))
+    nwarn = sum(warnings.values())
+    checks.append(Check("mujoco_warnings", nwarn == 0, float(nwarn), 0.0, "count", None,
+                        ", ".join(f"{k}: {v}" for k, v in warnings.items())))
+
+    def mx(a: np.ndarray) -> float:
+        return float(np.max(a)) if a.size else 0.0
+
+    metrics = {
+        "max_planned_seam_deviation_mm": mx(dev_p) * 1e3,
+        "max_seam_deviation_mm": mx(dev_s) * 1e3,
+        "max_downhand_deviation_deg": float(np.rad2deg(mx(np.maximum(down_s, down_p)))),
+        "max_torch_angle_deviation_deg": float(np.rad2deg(mx(np.maximum(torch_s, torch_p)))),
+        "max_joint_speed_ratio": float(max(ratio_v.max(), ratio_vs.max())),
+        "max_joint_acceleration_ratio": float(ratio_a.max()),
+        "min_clearance_mm": float(min_clear * 1e3),
+        "collisions": [{"geoms": [c.geom1, c.geom2], "time_s": c.time, "depth_mm": c.depth * 1e3}
+                       for c in contacts],
+        "weld_time_s": float(len(tw) * dt),
+        "pass_time_s": float(t[-1] - t[0]),
+    }
+    return checks, metrics

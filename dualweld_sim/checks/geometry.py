@@ -1,0 +1,168 @@
+"""Per-sample geometry from MuJoCo: torch tip and axis, work frame, clearances between groups.
+
+Geoms are grouped by the body they hang on: ``r1`` / ``r2`` (arm links), ``torch``, ``gripper``,
+``pipe``, ``world`` (floor). Clearances come from ``mj_collision`` with the collision geoms'
+margin (50 mm in the cell model): pairs farther apart than that are reported at the margin.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+#: pair categories checked for clearance: name -> (group set A, group set B)
+CATEGORIES: dict[str, tuple[frozenset[str], frozenset[str]]] = {
+    "robot_robot": (frozenset({"r1", "torch"}), frozenset({"r2", "gripper"})),
+    "robot_pipe": (frozenset({"r1", "r2"}), frozenset({"pipe"})),
+    "torch_pipe": (frozenset({"torch"}), frozenset({"pipe"})),
+    "robot_floor": (frozenset({"r1", "r2", "torch", "gripper", "pipe"}), frozenset({"world"})),
+    "self_r1": (frozenset({"r1", "torch"}), frozenset({"r1", "torch"})),
+    "self_r2": (frozenset({"r2", "gripper"}), frozenset({"r2", "gripper"})),
+}
+#: geom group pairs that touch by design (the grip) and are never collisions
+ALLOWED = {frozenset({"gripper", "pipe"})}
+
+
+def geom_groups(model: mujoco.MjModel) -> list[str]:
+    """Group name of every geom (by its body's name prefix)."""
+    out = []
+    for g in range(model.ngeom):
+        b = model.geom_bodyid[g]
+        name = ""
+        while b > 0:  # climb to the first body whose name decides the group
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or ""
+            if name.startswith(("r1/", "r2/")) or name in ("torch", "gripper", "pipe"):
+                break
+            b = model.body_parentid[b]
+        if b == 0:
+            out.append("world")
+        elif name.startswith("r1/"):
+            out.append("r1")
+        elif name.startswith("r2/"):
+            out.append("r2")
+        else:
+            out.append(name)
+    return out
+
+
+def geom_label(model: mujoco.MjModel, g: int) -> str:
+    """A geom's name, or ``body:<body name>#<geom id>`` for an unnamed geom."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)
+    if name:
+        return name
+    body = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or "world"
+    return f"body:{body}#{g}"
+
+
+def clearance_margin(model: mujoco.MjModel) -> float:
+    """Distance (m) within which mj_collision reports pairs: the model's numeric
+    ``clearance_margin`` (the geoms' gap, see sim/zhang_cell.py), else the largest margin+gap."""
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "clearance_margin")
+    if i >= 0:
+        return float(model.numeric_data[model.numeric_adr[i]])
+    return float(np.max(model.geom_margin + model.geom_gap)) if model.ngeom else 0.0
+
+
+def pair_category(ga: str, gb: str) -> str | None:
+    """The clearance category of a geom-group pair (None if allowed or not checked)."""
+    if frozenset({ga, gb}) in ALLOWED:
+        return None
+    # the torch-pipe pair is more specific than robot_pipe / robot_robot
+    if {ga, gb} == {"torch", "pipe"}:
+        return "torch_pipe"
+    for name, (A, B) in CATEGORIES.items():
+        if name == "torch_pipe":
+            continue
+        if (ga in A and gb in B) or (ga in B and gb in A):
+            if name.startswith("self") and not (ga in A and gb in A):
+                continue
+            return name
+    return None
+
+
+@dataclass(frozen=True)
+class SampleGeometry:
+    """Per sample (N,): torch tip position and axis in world, work frame pose, clearances (m)."""
+
+    tip: np.ndarray             # (N, 3)
+    axis: np.ndarray            # (N, 3) torch z axis (wire direction)
+    T_u: np.ndarray             # (N, 4, 4) work_frame in world
+    clearance: dict[str, np.ndarray]   # category -> (N,) min distance (m), capped at the margin
+    closest: dict[str, list[tuple[str, str]]]  # category -> (N,) closest geom names
+
+
+def evaluate_samples(model: mujoco.MjModel, qidx: np.ndarray, q: np.ndarray,
+                     every: int = 1) -> SampleGeometry:
+    """Geometry at joint samples q (N, len(qidx)); clearance every ``every`` samples (else carried)."""
+    d = mujoco.MjData(model)
+    tip_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "torch_tip")
+    wf_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "work_frame")
+    groups = geom_groups(model)
+    margin = clearance_margin(model)
+    N = len(q)
+    tip = np.empty((N, 3))
+    axis = np.empty((N, 3))
+    T_u = np.zeros((N, 4, 4))
+    T_u[:, 3, 3] = 1.0
+    clear = {c: np.full(N, margin) for c in CATEGORIES}
+    closest: dict[str, list[tuple[str, str]]] = {c: [("", "")] * N for c in CATEGORIES}
+    cat_cache: dict[tuple[int, int], str | None] = {}
+    last = {c: (margin, ("", "")) for c in CATEGORIES}
+    for i in range(N):
+        d.qpos[qidx] = q[i]
+        mujoco.mj_kinematics(model, d)
+        tip[i] = d.site_xpos[tip_id]
+        axis[i] = d.site_xmat[tip_id].reshape(3, 3)[:, 2]
+        T_u[i, :3, :3] = d.site_xmat[wf_id].reshape(3, 3)
+        T_u[i, :3, 3] = d.site_xpos[wf_id]
+        if i % every == 0 or i == N - 1:
+            mujoco.mj_collision(model, d)
+            cur = {c: (margin, ("", "")) for c in CATEGORIES}
+            for k in range(d.ncon):
+                g1, g2 = int(d.contact.geom1[k]), int(d.contact.geom2[k])
+                key = (g1, g2)
+                if key not in cat_cache:
+                    cat_cache[key] = pair_category(groups[g1], groups[g2])
+                cat = cat_cache[key]
+                if cat is None:
+                    continue
+                dist = float(d.contact.dist[k])
+                if dist < cur[cat][0]:
+                    cur[cat] = (dist, (geom_label(model, g1), geom_label(model, g2)))
+            last = cur
+        for c in CATEGORIES:
+            clear[c][i] = last[c][0]
+            closest[c][i] = last[c][1]
+    return SampleGeometry(tip=tip, axis=axis, T_u=T_u, clearance=clear, closest=closest)
+
+
+class ClearanceProbe:
+    """Smallest clearance (m) over joint samples, for choosing collision-free IK branches."""
+
+    def __init__(self, model: mujoco.MjModel, qidx: np.ndarray):
+        self.model = model
+        self.qidx = qidx
+        self.data = mujoco.MjData(model)
+        groups = geom_groups(model)
+        n = model.ngeom
+        self.counts = np.zeros((n, n), dtype=bool)
+        for a in range(n):
+            for b in range(n):
+                self.counts[a, b] = pair_category(groups[a], groups[b]) is not None
+        self.margin = clearance_margin(model)
+
+    def __call__(self, q: np.ndarray) -> float:
+        d = self.data
+        best = self.margin
+        for row in np.atleast_2d(q):
+            d.qpos[self.qidx] = row
+            mujoco.mj_kinematics(self.model, d)
+            mujoco.mj_collision(self.model, d)
+            if d.ncon:
+                g1 = d.contact.geom1[: d.ncon]
+                g2 = d.contact.geom2[: d.ncon]
+                dist = d.contact.dist[: d.ncon][self.counts[g1, g2]]
+                if dist.size:
+                    best = min(best, float(dist.min()))
+        return best

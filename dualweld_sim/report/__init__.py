@@ -1,0 +1,1 @@
+"""Run outputs: atomic file writing, report.json / report.md, CSV tables, JUnit."""

@@ -1,0 +1,40 @@
+"""``dualweld run [SCENE] [--out DIR] [--no-video] [--junit FILE]``."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("run", help="plan, simulate, check and render a welding pass",
+                              description="Run a scene end to end (default: Zhang & Ouyang "
+                                          "seam 2) and write report, tables, plots and MP4.")
+    p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: seam 2)")
+    p.add_argument("--out", default="out", help="output folder (default: ./out)")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument("--junit", default=None, help="also write the checks as JUnit XML here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from . import pipeline, scene
+
+    sc = scene.load(args.scene)
+    res = pipeline.run(sc, Path(args.out), video=False if args.no_video else None,
+                       junit=Path(args.junit) if args.junit else None,
+                       progress=True)
+    rep = res.report
+    m = rep["metrics"]
+    verdict = "PASSED" if rep["passed"] else "FAILED: " + ", ".join(rep["failed_checks"])
+    sys.stdout.write(
+        f"{sc.name}: {verdict}\n"
+        f"  seam deviation planned {m['max_planned_seam_deviation_mm']:.2e} mm, simulated "
+        f"{m['max_seam_deviation_mm']:.3f} mm; downhand {m['max_downhand_deviation_deg']:.2e} "
+        f"deg; torch angle {m['max_torch_angle_deviation_deg']:.2e} deg\n"
+        f"  joint speed ratio {m['max_joint_speed_ratio']:.3f}; min clearance "
+        f"{m['min_clearance_mm']:.1f} mm; collisions {len(m['collisions'])}\n"
+        f"  outputs in {res.out_dir}\n")
+    return res.exit_code

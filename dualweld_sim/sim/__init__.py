@@ -1,0 +1,1 @@
+"""MuJoCo model assembly, actuation and recording."""

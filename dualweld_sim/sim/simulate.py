@@ -1,0 +1,160 @@
+"""Run a planned joint trajectory through MuJoCo: position servos plus computed-torque feed-forward.
+
+Each actuated joint has a ``<position>`` actuator whose set-point is the planned joint angle;
+as a real controller would, we add the inverse-dynamics torque of the planned motion
+(``mj_inverse``: gravity, Coriolis, inertia) minus what the servo itself gives on the plan, via
+``qfrc_applied``. The servo then only corrects the residual error.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import mujoco
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from ..checks.geometry import geom_label
+
+log = logging.getLogger(__name__)
+
+#: MuJoCo warnings that make a simulation untrustworthy (mjtWarning names)
+WARNING_NAMES = sorted((k for k in mujoco.mjtWarning.__members__ if k != "mjNWARNING"),
+                       key=lambda k: int(mujoco.mjtWarning.__members__[k]))
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """A penetrating contact seen during simulation: geom names, time (s), depth (m, > 0)."""
+
+    geom1: str
+    geom2: str
+    time: float
+    depth: float
+
+
+@dataclass
+class SimResult:
+    """Recorded simulation at the plan's sample times: qpos, qvel (N, nq) (hinge joints: rad)."""
+
+    t: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    contacts: list[ContactEvent] = field(default_factory=list)
+    warnings: dict[str, int] = field(default_factory=dict)
+    wall_s: float = 0.0
+    steps: int = 0
+
+
+def joint_qpos_index(model: mujoco.MjModel, names: list[str]) -> np.ndarray:
+    """qpos addresses of the named hinge joints."""
+    idx = []
+    for n in names:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
+        if j < 0:
+            raise KeyError(f"joint {n!r} not in the model")
+        idx.append(model.jnt_qposadr[j])
+    return np.asarray(idx)
+
+
+def actuator_index(model: mujoco.MjModel, joint_names: list[str]) -> np.ndarray:
+    """Index of the actuator driving each named joint."""
+    out = []
+    for n in joint_names:
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
+        a = np.flatnonzero((model.actuator_trntype == mujoco.mjtTrn.mjTRN_JOINT)
+                           & (model.actuator_trnid[:, 0] == j))
+        if len(a) != 1:
+            raise KeyError(f"joint {n!r} needs exactly one actuator, has {len(a)}")
+        out.append(a[0])
+    return np.asarray(out)
+
+
+def feedforward(model: mujoco.MjModel, qidx: np.ndarray, aidx: np.ndarray, q: np.ndarray,
+                qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """Applied generalised forces (N, nv) that, with the servos at ctrl = q, realise the plan."""
+    d = mujoco.MjData(model)
+    out = np.zeros((len(q), model.nv))
+    dof = model.jnt_dofadr[model.actuator_trnid[aidx, 0]]
+    for i in range(len(q)):
+        d.qpos[qidx] = q[i]
+        d.qvel[dof] = qd[i]
+        d.qacc[dof] = qdd[i]
+        d.ctrl[aidx] = q[i]
+        mujoco.mj_inverse(model, d)
+        mujoco.mj_fwdActuation(model, d)
+        out[i] = d.qfrc_inverse - d.qfrc_actuator
+    return out
+
+
+def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
+             q_plan: np.ndarray, progress: Callable[[float], None] | None = None,
+             collision_filter: Callable[[int, int], bool] | None = None) -> SimResult:
+    """Simulate the whole plan; record at the plan's sample times.
+
+    ``q_plan`` (N, len(joint_names)) rad at ``t_plan`` (N,) s, uniformly spaced by a whole
+    number of MuJoCo time steps. ``collision_filter(g1, g2)`` says whether a penetrating
+    contact between two geoms counts as a collision (default: all do).
+    """
+    wall0 = time.perf_counter()
+    dt_plan = float(t_plan[1] - t_plan[0]) if len(t_plan) > 1 else model.opt.timestep
+    sub = int(round(dt_plan / model.opt.timestep))
+    if len(t_plan) > 1 and abs(sub * model.opt.timestep - dt_plan) > 1e-9:
+        raise ValueError(f"plan step {dt_plan} s is not a multiple of the timestep "
+                         f"{model.opt.timestep} s")
+    qidx = joint_qpos_index(model, joint_names)
+    aidx = actuator_index(model, joint_names)
+    dof = model.jnt_dofadr[model.actuator_trnid[aidx, 0]]
+    spline = CubicSpline(t_plan, q_plan, axis=0, bc_type="clamped") if len(t_plan) > 1 else None
+    n_steps = (len(t_plan) - 1) * sub
+    ts = np.arange(n_steps + 1) * model.opt.timestep + t_plan[0]
+    if spline is not None:
+        q_d, qd_d, qdd_d = spline(ts), spline(ts, 1), spline(ts, 2)
+    else:
+        q_d, qd_d, qdd_d = q_plan, np.zeros_like(q_plan), np.zeros_like(q_plan)
+    # feed-forward at plan rate, linearly interpolated between plan samples
+    ff_plan = feedforward(model, qidx, aidx, q_plan, spline(t_plan, 1) if spline else qd_d,
+                          spline(t_plan, 2) if spline else qdd_d)
+    ff = np.stack([np.interp(ts, t_plan, ff_plan[:, k]) for k in range(model.nv)], axis=-1) \
+        if spline is not None else ff_plan
+
+    d = mujoco.MjData(model)
+    d.qpos[qidx] = q_plan[0]
+    d.ctrl[aidx] = q_plan[0]
+    mujoco.mj_forward(model, d)
+    N = len(t_plan)
+    qpos = np.empty((N, model.nq))
+    qvel = np.empty((N, model.nv))
+    qpos[0], qvel[0] = d.qpos, d.qvel
+    contacts: list[ContactEvent] = []
+    seen: set[tuple[int, int]] = set()
+    k = 0
+    for i in range(1, N):
+        for _ in range(sub):
+            k += 1
+            d.ctrl[aidx] = q_d[k]
+            d.qfrc_applied[:] = ff[k]
+            mujoco.mj_step(model, d)
+            if d.ncon:
+                dist = d.contact.dist[: d.ncon]
+                for c in np.flatnonzero(dist < 0.0):
+                    g1, g2 = int(d.contact.geom1[c]), int(d.contact.geom2[c])
+                    if collision_filter is not None and not collision_filter(g1, g2):
+                        continue
+                    if (g1, g2) not in seen:
+                        seen.add((g1, g2))
+                        contacts.append(ContactEvent(geom_label(model, g1),
+                                                     geom_label(model, g2), float(d.time),
+                                                     float(-dist[c])))
+        qpos[i], qvel[i] = d.qpos, d.qvel
+        if progress is not None and i % 500 == 0:
+            progress(i / (N - 1))
+    warnings = {name: int(d.warning[int(mujoco.mjtWarning.__members__[name])].number)
+                for name in WARNING_NAMES
+                if d.warning[int(mujoco.mjtWarning.__members__[name])].number}
+    if warnings:
+        log.warning("MuJoCo warnings during simulation: %s", warnings)
+    return SimResult(t=np.asarray(t_plan, dtype=float), qpos=qpos, qvel=qvel, contacts=contacts,
+                     warnings=warnings, wall_s=time.perf_counter() - wall0, steps=k)
