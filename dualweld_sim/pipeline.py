@@ -5,6 +5,7 @@ Data flows one way; every output lands in the output folder atomically (see repo
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -96,6 +97,9 @@ def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | No
     else:
         say(f"planning failed at {plan.failure.time:.2f} s: {plan.failure.detail}")
 
+    if plan.failure is not None:
+        return _write_failed_plan(scene, spec, plan, arm, out_dir, junit, timings)
+
     groups = geom_groups(model)
 
     def is_collision(g1: int, g2: int) -> bool:
@@ -151,16 +155,47 @@ def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | No
                     **{k: f"{v:.2f}" for k, v in timings.items()}}
         write_report(stage.stage, report, run_info)
         if junit is not None:
-            Path(junit).parent.mkdir(parents=True, exist_ok=True)
-            jtmp = stage.path("junit.xml")
-            jtmp.write_text(junit_xml(report), encoding="utf-8")
+            stage.path("junit.xml").write_text(junit_xml(report), encoding="utf-8")
         stage_files = stage.commit()
-    if junit is not None:
-        import os
-        os.replace(out_dir / "junit.xml", junit) if Path(junit).resolve() != \
-            (out_dir / "junit.xml").resolve() else None
+    _move_junit(out_dir, junit)
     log.info("wrote %d files into %s", len(stage_files), out_dir)
     return RunResult(report=report, out_dir=out_dir, timings=timings)
+
+
+def _write_failed_plan(scene: Scene, spec, plan: PassPlan, arm, out_dir: Path,
+                       junit: Path | None, timings: dict[str, float]) -> RunResult:
+    """Report a plan that could not be completed: the reach check fails with time and cause."""
+    from .checks.check import Check
+
+    f = plan.failure
+    checks = [Check("reach", False, 1.0, 0.0, "failures", f.time,
+                    f"{f.robot} {f.segment}: {f.detail}")]
+    nan = float("nan")
+    metrics = {k: nan for k in ("max_planned_seam_deviation_mm", "max_seam_deviation_mm",
+                                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
+                                "max_joint_speed_ratio", "min_clearance_mm")}
+    metrics["collisions"] = []
+    extra = {"failure": {"time_s": f.time, "segment": f.segment, "cause": f.cause,
+                         "robot": f.robot, "detail": f.detail}}
+    report = build_report(scene.name, checks, metrics, joints_table(arm), extra)
+    with StagedOutput(out_dir) as stage:
+        stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
+        write_report(stage.stage, report, {"scene file": scene.path.name})
+        if junit is not None:
+            stage.path("junit.xml").write_text(junit_xml(report), encoding="utf-8")
+        stage.commit()
+    _move_junit(out_dir, junit)
+    return RunResult(report=report, out_dir=out_dir, timings=timings)
+
+
+def _move_junit(out_dir: Path, junit: Path | None) -> None:
+    """Move the staged junit.xml to where --junit asked for it."""
+    if junit is None:
+        return
+    src = out_dir / "junit.xml"
+    if Path(junit).resolve() != src.resolve():
+        Path(junit).parent.mkdir(parents=True, exist_ok=True)
+        os.replace(src, junit)
 
 
 def _plots(stage: StagedOutput, plan: PassPlan, q_sim: np.ndarray, arm, scene: Scene,

@@ -28,6 +28,11 @@ def run(args: argparse.Namespace) -> int:
                        progress=True)
     rep = res.report
     m = rep["metrics"]
+    if "failure" in rep:
+        f = rep["failure"]
+        sys.stdout.write(f"{sc.name}: FAILED at {f['time_s']:.2f} s ({f['segment']}, "
+                         f"{f['cause']}): {f['detail']}\n  outputs in {res.out_dir}\n")
+        return res.exit_code
     verdict = "PASSED" if rep["passed"] else "FAILED: " + ", ".join(rep["failed_checks"])
     sys.stdout.write(
         f"{sc.name}: {verdict}\n"

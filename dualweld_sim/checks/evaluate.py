@@ -90,7 +90,7 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     over = np.maximum(pd.q_sim - pd.upper, pd.lower - pd.q_sim)
     checks.append(upper_bound("joint_range", np.max(over, axis=1), t, 0.0, "deg",
                               np.rad2deg(1.0), "largest excursion beyond a joint's range (negative: closest approach, inside)"))
-    qd_plan = np.gradient(pd.q_plan, dt, axis=0)
+    qd_plan = np.gradient(pd.q_plan, dt, axis=0, edge_order=2)
     qdd_plan = np.gradient(qd_plan, dt, axis=0)
     qd_sim = np.gradient(pd.q_sim, dt, axis=0)
     ratio_v = np.max(np.abs(qd_plan) / pd.vmax, axis=1)
@@ -101,9 +101,10 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
                               detail="max |qddot| / assumed acceleration limit, planned"))
     rest = max(np.abs(qd_plan[0]).max(), np.abs(qd_plan[-1]).max())
-    # one-sided difference at the ends: a C2 rest-to-rest start shows ~1e-4 deg/s here
-    checks.append(Check("rest_at_ends", bool(np.rad2deg(rest) < 0.01), float(np.rad2deg(rest)),
-                        0.01, "deg/s", 0.0, "joint speed at the first and last sample"))
+    # second-order one-sided differences: a quintic end (q ~ c t^3) reads 2 c dt^2, ~1e-3 deg/s
+    # for the fastest moves here; a start at weld speed would read degrees per second
+    checks.append(Check("rest_at_ends", bool(np.rad2deg(rest) < 1e-2), float(np.rad2deg(rest)),
+                        1e-2, "deg/s", 0.0, "joint speed at the first and last sample"))
 
     # seam following, downhand and torch angles while welding
     tw, dev_p, _, _ = _seam_errors(pd.geo_plan, pd)
