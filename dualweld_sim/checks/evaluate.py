@@ -107,9 +107,8 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
                         1e-2, "deg/s", 0.0, "joint speed at the first and last sample"))
 
     # seam following, downhand and torch angles while welding
-    tw, dev_p, _, _ = _seam_errors(pd.geo_plan, pd)
-    tw, dev_s, down_s, torch_s = _seam_errors(pd.geo_sim, pd)
-    _, _, down_p, torch_p = _seam_errors(pd.geo_plan, pd)
+    tw, dev_p, down_p, torch_p = _seam_errors(pd.geo_plan, pd)
+    _, dev_s, down_s, torch_s = _seam_errors(pd.geo_sim, pd)
     checks.append(upper_bound("planned_seam_deviation", dev_p, tw,
                               limits.max_planned_seam_deviation, "mm", 1e3))
     checks.append(upper_bound("seam_deviation", dev_s, tw, limits.max_seam_deviation, "mm", 1e3,
