@@ -16,7 +16,7 @@ import numpy as np
 
 from . import robots
 from . import transforms as tf
-from .checks.evaluate import PassData, evaluate
+from .checks.evaluate import PassData, evaluate, seam_errors
 from .checks.geometry import ClearanceProbe, evaluate_samples, geom_groups, pair_category
 from .planning.zhang_pass import PassPlan, plan_pass
 from .report.atomic import StagedOutput
@@ -143,7 +143,7 @@ def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | No
                          plan.seam_t)
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
         t0 = time.perf_counter()
-        _plots(stage, plan, q_sim, arm, scene, geo_sim)
+        _plots(stage, plan, arm, scene, geo_sim, pd)
         timings["plots_s"] = time.perf_counter() - t0
         do_video = scene.output.video if video is None else video
         if do_video and plan.failure is None:
@@ -198,8 +198,8 @@ def _move_junit(out_dir: Path, junit: Path | None) -> None:
         os.replace(src, junit)
 
 
-def _plots(stage: StagedOutput, plan: PassPlan, q_sim: np.ndarray, arm, scene: Scene,
-           geo_sim) -> None:
+def _plots(stage: StagedOutput, plan: PassPlan, arm, scene: Scene, geo_sim,
+           pd: PassData) -> None:
     from .render.plots import plot_joints, plot_series, plot_tool_paths
 
     if plan.failure is not None or len(plan.t) < 3:
@@ -216,12 +216,8 @@ def _plots(stage: StagedOutput, plan: PassPlan, q_sim: np.ndarray, arm, scene: S
     plot_tool_paths({"torch tip (r1)": geo_sim.tip * 1e3,
                      "work frame u (r2)": geo_sim.T_u[:, :3, 3] * 1e3},
                     stage.path("plots/tool_paths.png"), "Tool-end paths in R1 (simulated)")
-    w = plan.weld_index >= 0
-    T_u = geo_sim.T_u[w]
-    p_world = np.einsum("nij,nj->ni", T_u[:, :3, :3], plan.seam_p[plan.weld_index[w]]) + \
-        T_u[:, :3, 3]
-    dev = np.linalg.norm(geo_sim.tip[w] - p_world, axis=1)
-    plot_series(plan.t[w], {"simulated torch tip to seam": np.maximum(dev * 1e3, 1e-9)},
+    tw, dev, _, _ = seam_errors(geo_sim, pd)
+    plot_series(tw, {"simulated torch tip to seam": np.maximum(dev * 1e3, 1e-9)},
                 stage.path("plots/seam_deviation.png"), "deviation (mm)",
                 "Seam deviation while welding", logy=True,
                 limit=scene.limits.max_seam_deviation * 1e3)

@@ -32,7 +32,7 @@ class PassData:
     amax: np.ndarray
 
 
-def _seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                             np.ndarray]:
     """At welding samples: times, tip-to-seam distance (m), downhand and torch-axis angles (rad)."""
     w = pd.weld_index >= 0
@@ -107,8 +107,8 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
                         1e-2, "deg/s", 0.0, "joint speed at the first and last sample"))
 
     # seam following, downhand and torch angles while welding
-    tw, dev_p, down_p, torch_p = _seam_errors(pd.geo_plan, pd)
-    _, dev_s, down_s, torch_s = _seam_errors(pd.geo_sim, pd)
+    tw, dev_p, down_p, torch_p = seam_errors(pd.geo_plan, pd)
+    _, dev_s, down_s, torch_s = seam_errors(pd.geo_sim, pd)
     checks.append(upper_bound("planned_seam_deviation", dev_p, tw,
                               limits.max_planned_seam_deviation, "mm", 1e3))
     checks.append(upper_bound("seam_deviation", dev_s, tw, limits.max_seam_deviation, "mm", 1e3,

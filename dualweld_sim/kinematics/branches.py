@@ -74,6 +74,10 @@ class TrackResult:
     ok: np.ndarray
     max_step: np.ndarray
 
+    def row(self, c: int) -> "TrackResult":
+        """Track c of a result computed for several starts at once."""
+        return TrackResult(self.q[c], self.branch[c], self.ok[c], self.max_step[c])
+
 
 def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights: np.ndarray,
           lower: np.ndarray, upper: np.ndarray) -> TrackResult:

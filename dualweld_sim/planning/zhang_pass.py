@@ -19,7 +19,6 @@ from typing import Callable
 import numpy as np
 
 from .. import transforms as tf
-from ..kinematics.branches import TrackResult
 from ..robots.arm import Arm
 from ..scene import Scene
 from ..seams.base import SeamFrames, resample_arclength
@@ -185,13 +184,12 @@ def plan_pass(scene: Scene, arm: Arm,
     T_app = T_app @ tf.inv(scene.T_E1_T1)  # (n_app, 4, 4) flange poses, pre -> weld
 
     def probe(q1: np.ndarray, q2: np.ndarray) -> float:
-        """Clearance along joint paths q1, q2 (K, 6) (either may be a single row)."""
+        """Clearance along joint paths q1, q2 ((K, 6) or a single (6,) row held still)."""
         if clearance is None:
             return np.inf
-        K = max(len(np.atleast_2d(q1)), len(np.atleast_2d(q2)))
-        rows = np.hstack([np.broadcast_to(np.atleast_2d(q1), (K, 6)) if len(np.atleast_2d(q1))
-                          == 1 else q1, np.broadcast_to(np.atleast_2d(q2), (K, 6))
-                          if len(np.atleast_2d(q2)) == 1 else q2])
+        q1, q2 = np.atleast_2d(q1), np.atleast_2d(q2)
+        K = max(len(q1), len(q2))
+        rows = np.hstack([np.broadcast_to(q1, (K, 6)), np.broadcast_to(q2, (K, 6))])
         return clearance(rows[::CLEARANCE_STRIDE] if K > CLEARANCE_STRIDE else rows)
 
     r2_first = arm.ik(arcs[0][2][0])
@@ -200,11 +198,11 @@ def plan_pass(scene: Scene, arm: Arm,
     starts1 = arm.ik(T_weld1)
     many1 = arm.track(T_app[::-1], starts1) if len(starts1) else None  # weld pose -> lifted
     for c in range(len(starts1)):
-        res = TrackResult(many1.q[c], many1.branch[c], many1.ok[c], many1.max_step[c])
-        usable, ratio = _track_score(arm, res, dt)
+        res = many1.row(c)
+        usable, _ = _track_score(arm, res, dt)
         if usable:
-            c = probe(res.q, q2_guess)
-            score = (c >= scene.limits.min_clearance, _margin(arm, res.q))
+            clear = probe(res.q, q2_guess) >= scene.limits.min_clearance
+            score = (clear, _margin(arm, res.q))
             if best1 is None or score > best1[0]:
                 best1 = (score, res.q[::-1])
     failure: PlanFailure | None = None
@@ -223,14 +221,13 @@ def plan_pass(scene: Scene, arm: Arm,
     # --- r2: per arc, every start configuration whose track is continuous; arc 1 takes the
     # slowest (then farthest from limits), each later arc the one nearest to where the previous
     # arc ended (the shortest return move)
-    best2 = None
     tracks: list[np.ndarray] = []
     for n_arc, (_, _, targets) in enumerate(arcs):
         options = []
         starts = arm.ik(targets[0])
         many = arm.track(targets, starts) if len(starts) else None
         for c in range(len(starts)):
-            res = TrackResult(many.q[c], many.branch[c], many.ok[c], many.max_step[c])
+            res = many.row(c)
             usable, ratio = _track_score(arm, res, dt)
             if usable:
                 blocked = probe(q1_app[-1], res.q) < scene.limits.min_clearance
@@ -244,9 +241,7 @@ def plan_pass(scene: Scene, arm: Arm,
             tracks = []
             break
         tracks.append(min(options, key=lambda o: o[0])[1])
-    if tracks:
-        best2 = (None, tracks)
-    if best2 is None and failure is None:
+    if not tracks and failure is None:
         # find the first arc and time that fails, starting from the nearest-to-zero solution
         sols = arm.ik(arcs[0][2][0], q_ref=np.zeros(6))
         t_off = 0.0
@@ -283,7 +278,7 @@ def plan_pass(scene: Scene, arm: Arm,
                         seam_time=np.zeros(0), T_R1_T1=T_R1_T1, torch_angles=angles, spot=spot,
                         failure=failure, notes=notes)
 
-    tracks2 = best2[1]
+    tracks2 = tracks
     home1 = scene.home.get("r1") if scene.home.get("r1") is not None else q1_app[0]
     home2 = scene.home.get("r2") if scene.home.get("r2") is not None else tracks2[0][0]
     start = np.concatenate([home1, home2])

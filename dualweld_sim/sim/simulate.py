@@ -21,8 +21,7 @@ from ..checks.geometry import geom_label
 log = logging.getLogger(__name__)
 
 #: MuJoCo warnings that make a simulation untrustworthy (mjtWarning names)
-WARNING_NAMES = sorted((k for k in mujoco.mjtWarning.__members__ if k != "mjNWARNING"),
-                       key=lambda k: int(mujoco.mjtWarning.__members__[k]))
+WARNINGS = {k: int(v) for k, v in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING"}
 
 
 @dataclass(frozen=True)
@@ -151,9 +150,8 @@ def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
         qpos[i], qvel[i] = d.qpos, d.qvel
         if progress is not None and i % 500 == 0:
             progress(i / (N - 1))
-    warnings = {name: int(d.warning[int(mujoco.mjtWarning.__members__[name])].number)
-                for name in WARNING_NAMES
-                if d.warning[int(mujoco.mjtWarning.__members__[name])].number}
+    warnings = {name: int(d.warning[i].number) for name, i in WARNINGS.items()
+                if d.warning[i].number}
     if warnings:
         log.warning("MuJoCo warnings during simulation: %s", warnings)
     return SimResult(t=np.asarray(t_plan, dtype=float), qpos=qpos, qvel=qvel, contacts=contacts,
