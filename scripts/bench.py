@@ -376,70 +376,64 @@ def bench_seam2(quick: bool) -> dict:
     n = sim.steps
     out["sim_steps"] = n
     out["seam2_sim_time_per_wall_time"] = float(plan.t[-1] - plan.t[0]) / out["seam2_run_s"]
-    # record what simulate() applies at every step, for baselines with the same motion
-    ctrl, qfrc, orig = [], [], mujoco.mj_step
-
-    def rec(m, dd):
-        ctrl.append(dd.ctrl.copy())
-        qfrc.append(dd.qfrc_applied.copy())
-        orig(m, dd)
-
-    mujoco.mj_step = rec
-    try:
-        simmod.simulate(model, pipeline.JOINT_NAMES, plan.t, plan.q, collision_filter=filt)
-    finally:
-        mujoco.mj_step = orig
-    C, F = np.array(ctrl), np.array(qfrc)
+    # what simulate() applies at every step, for baselines with the same motion
+    aidx = simmod.actuator_index(model, pipeline.JOINT_NAMES)
     d = mujoco.MjData(model)
+    d.qpos[qidx] = plan.q[0]
+    d.ctrl[aidx] = plan.q[0]
+    u = simmod.servo_inputs(model, pipeline.JOINT_NAMES, plan.t, plan.q, ctrl0=d.ctrl.copy())
+    C, F = u.ctrl, u.qfrc
+    stepping = simmod.stepping_model(model)
 
-    def start():
-        mujoco.mj_resetData(model, d)
+    def start(m):
+        mujoco.mj_resetData(m, d)
         d.qpos[qidx] = plan.q[0]
         d.ctrl[:] = C[0]
-        mujoco.mj_forward(model, d)
+        mujoco.mj_forward(m, d)
 
-    def bare():  # the baseline: mj_step only, same model, same number of steps
-        start()
+    def bare(m=model):  # the baseline: mj_step only, same model, same number of steps
+        start(m)
         for _ in range(n):
-            mujoco.mj_step(model, d)
+            mujoco.mj_step(m, d)
 
-    def bare_same():  # the same motion: the recorded controls applied, nothing else
-        start()
+    def bare_same():  # the same motion on the model simulate() steps: the controls, nothing else
+        start(stepping)
         ctrl_v, qfrc_v = d.ctrl, d.qfrc_applied
         for k in range(n):
             ctrl_v[:] = C[k]
             qfrc_v[:] = F[k]
-            mujoco.mj_step(model, d)
+            mujoco.mj_step(stepping, d)
 
     r_sim, r_bare = paired(ours, bare, repeat=3)
+    r_sim1, r_bare_st = paired(ours, lambda: bare(stepping), repeat=3)
     r_sim2, r_same = paired(ours, bare_same, repeat=3)
     out["sim"] = r_sim
     out["sim_s"] = r_sim["median_s"]
     out["sim_realtime_factor"] = float(plan.t[-1] - plan.t[0]) / r_sim["median_s"]
     out["bare_step_loop_s"] = r_bare["median_s"]
     out["bare_steps_per_s"] = n / r_bare["median_s"]
+    out["bare_step_loop_stepping_model_s"] = r_bare_st["median_s"]
     out["bare_same_motion_loop_s"] = r_same["median_s"]
     out["sim_loop_vs_bare"] = r_sim["median_s"] / r_bare["median_s"]
+    out["sim_loop_vs_bare_stepping_model"] = r_sim1["median_s"] / r_bare_st["median_s"]
     out["sim_loop_vs_bare_same_motion"] = r_sim2["median_s"] / r_same["median_s"]
+    d_same = np.abs(d.qpos - sim.qpos[-1]).max()  # bare_same ran last: its end state
+    out["bare_same_motion_matches_simulate_rad"] = float(d_same)
     try:
         from mujoco import rollout
 
-        start()
-        state0 = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-        mujoco.mj_getState(model, d, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        start(stepping)
+        state0 = np.empty(mujoco.mj_stateSize(stepping, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+        mujoco.mj_getState(stepping, d, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
-        u = np.concatenate([C, F], axis=1)[None]
-        box2: dict = {}
+        uu = np.concatenate([C, F], axis=1)[None]
 
-        def roll():
-            box2["state"], _ = rollout.rollout(model, mujoco.MjData(model), state0[None], u,
-                                               control_spec=spec)
+        def roll():  # one rollout of the precomputed controls, no feed-forward, no contact scan
+            rollout.rollout(stepping, mujoco.MjData(stepping), state0[None], uu,
+                            control_spec=spec)
 
         r_sim3, r_roll = paired(ours, roll, repeat=3)
-        st = box2["state"][0, -1]
-        qpos_end = st[1:1 + model.nq]  # FULLPHYSICS state: time, qpos, qvel, ...
         out["rollout_same_motion_s"] = r_roll["median_s"]
-        out["rollout_matches_simulate_rad"] = float(np.abs(qpos_end - sim.qpos[-1]).max())
         out["sim_loop_vs_rollout"] = r_sim3["median_s"] / r_roll["median_s"]
     except Exception as exc:
         out["rollout_error"] = _err(exc)

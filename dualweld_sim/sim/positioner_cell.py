@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..robots import fdv8
 from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
+from .simulate import add_penetration_sensor
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 ARM_MJCF = MODELS / "fdv8" / "fdv8.xml"
@@ -197,6 +198,7 @@ def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec
                  ("positioner/table", "workpiece")):
         spec.add_exclude(bodyname1=a, bodyname2=b)
     set_clearance_gap(spec, CLEARANCE_MARGIN)
+    add_penetration_sensor(spec)
     n = len(joint_names(cell.positioner))
     spec.add_key(name="home", qpos=np.zeros(n), ctrl=np.zeros(n))
     return spec

@@ -7,6 +7,7 @@ as a real controller would, we add the inverse-dynamics torque of the planned mo
 """
 from __future__ import annotations
 
+import copy
 import logging
 import os
 import time
@@ -16,11 +17,15 @@ from typing import Callable
 
 import mujoco
 import numpy as np
+from mujoco import rollout
 from scipy.interpolate import CubicSpline
 
 from ..checks.geometry import geom_label
 
 log = logging.getLogger(__name__)
+
+#: name of the contact sensor simulate() reads (see add_penetration_sensor)
+PENETRATION_SENSOR = "penetration"
 
 #: MuJoCo warnings that make a simulation untrustworthy (mjtWarning names)
 WARNINGS = {k: int(v) for k, v in mujoco.mjtWarning.__members__.items() if k != "mjNWARNING"}
@@ -89,7 +94,7 @@ FF_SAMPLES_PER_THREAD = 1500
 def feedforward(model: mujoco.MjModel, qidx: np.ndarray, aidx: np.ndarray, q: np.ndarray,
                 qd: np.ndarray, qdd: np.ndarray, nthread: int | None = None) -> np.ndarray:
     """Applied generalised forces (N, nv) that, with the servos at
-    ``ctrl = q + velocity_lead * qd``, realise the plan.
+    ``ctrl = q + velocity_lead * qd``, realise the plan (rigid-body dynamics, contacts off).
 
     Samples are independent: long plans are split over ``nthread`` threads (default: the CPU
     count, at most 4, and only with FF_SAMPLES_PER_THREAD samples each), each with its own
@@ -97,6 +102,9 @@ def feedforward(model: mujoco.MjModel, qidx: np.ndarray, aidx: np.ndarray, q: np
     """
     lead = velocity_lead(model, aidx)
     q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
+    # the drives' feed-forward models the arms, not contacts (and skips collision detection)
+    model = copy.copy(model)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     out = np.zeros((len(q), model.nv))
     dof = model.jnt_dofadr[model.actuator_trnid[aidx, 0]]
 
@@ -151,6 +159,81 @@ def _record_contacts(model: mujoco.MjModel, d: mujoco.MjData,
                                          float(d.time), float(-dist[c])))
 
 
+def add_penetration_sensor(spec: mujoco.MjSpec) -> None:
+    """Add the contact sensor :func:`simulate` reads: over all contacts, how many there are and
+    the smallest distance (m; negative = penetration), evaluated at every step."""
+    s = spec.add_sensor(name=PENETRATION_SENSOR, type=mujoco.mjtSensor.mjSENS_CONTACT)
+    found = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND)
+    dist = 1 << int(mujoco.mjtConDataField.mjCONDATA_DIST)
+    s.intprm[:3] = [found | dist, 1, 1]  # data="found dist" reduce="mindist" num="1"
+
+
+def stepping_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``model`` for stepping: every geom's gap set to 0.
+
+    A gap only widens the band in which MuJoCo reports contacts that never enter the solver
+    (the checks read that band for clearances), so the copy steps to the same bits while
+    collision detection skips the near misses (about 2x faster in the two-robot cell)."""
+    m = copy.copy(model)
+    m.geom_gap[:] = 0.0
+    return m
+
+
+@dataclass(frozen=True)
+class ServoInputs:
+    """What the controller applies at every MuJoCo step of a plan.
+
+    Attributes:
+        ts: (S + 1,) step times (s); step k runs from ts[k] to ts[k + 1].
+        ctrl: (S, nu) actuator controls of step k (planned joints: rad, set-point + lead).
+        qfrc: (S, nv) applied generalised forces of step k (N m for hinges).
+        sub: MuJoCo steps per plan sample.
+    """
+
+    ts: np.ndarray
+    ctrl: np.ndarray
+    qfrc: np.ndarray
+    sub: int
+
+
+def servo_inputs(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
+                 q_plan: np.ndarray, ctrl0: np.ndarray | None = None) -> ServoInputs:
+    """Per-step servo set-points and feed-forward of a plan (see the module docstring).
+
+    ``q_plan`` (N, len(joint_names)) rad at ``t_plan`` (N,) s, uniformly spaced by a whole
+    number of MuJoCo time steps; ``ctrl0`` (nu,) holds the actuators not planned (default 0).
+    Step k takes the set-point and feed-forward of its start, ``ts[k]``.
+    """
+    t_plan = np.asarray(t_plan, dtype=float)
+    q_plan = np.asarray(q_plan, dtype=float)
+    dt_plan = float(t_plan[1] - t_plan[0]) if len(t_plan) > 1 else model.opt.timestep
+    sub = int(round(dt_plan / model.opt.timestep))
+    if len(t_plan) > 1 and (sub < 1 or abs(sub * model.opt.timestep - dt_plan) > 1e-9):
+        raise ValueError(f"plan step {dt_plan} s is not a multiple of the timestep "
+                         f"{model.opt.timestep} s")
+    qidx = joint_qpos_index(model, joint_names)
+    aidx = actuator_index(model, joint_names)
+    n_steps = (len(t_plan) - 1) * sub
+    ts = np.arange(n_steps + 1) * model.opt.timestep + t_plan[0]
+    ctrl = np.zeros((n_steps, model.nu)) if ctrl0 is None else np.tile(ctrl0, (n_steps, 1))
+    if n_steps == 0:
+        return ServoInputs(ts=ts, ctrl=ctrl, qfrc=np.zeros((0, model.nv)), sub=sub)
+    spline = CubicSpline(t_plan, q_plan, axis=0, bc_type="clamped")
+    # servo set-points with the velocity lead (see velocity_lead); a set-point one step ahead
+    # of the step's start would add kp qdot dt, 0.1 deg of lag on a fast wrist
+    ctrl[:, aidx] = spline(ts[:-1]) + velocity_lead(model, aidx) * spline(ts[:-1], 1)
+    # feed-forward at plan rate, linearly interpolated between plan samples
+    ff_plan = feedforward(model, qidx, aidx, q_plan, spline(t_plan, 1), spline(t_plan, 2))
+    qfrc = np.empty((n_steps, model.nv))
+    for k in range(model.nv):
+        qfrc[:, k] = np.interp(ts[:-1], t_plan, ff_plan[:, k])
+    return ServoInputs(ts=ts, ctrl=ctrl, qfrc=qfrc, sub=sub)
+
+
+#: plan samples per rollout call (between progress reports)
+ROLLOUT_SAMPLES = 1000
+
+
 def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
              q_plan: np.ndarray, progress: Callable[[float], None] | None = None,
              collision_filter: Callable[[int, int], bool] | None = None) -> SimResult:
@@ -158,64 +241,63 @@ def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
 
     ``q_plan`` (N, len(joint_names)) rad at ``t_plan`` (N,) s, uniformly spaced by a whole
     number of MuJoCo time steps. ``collision_filter(g1, g2)`` says whether a penetrating
-    contact between two geoms counts as a collision (default: all do).
+    contact between two geoms counts as a collision (default: all do). The model needs the
+    sensor of :func:`add_penetration_sensor`; the open-loop servo inputs are stepped by
+    ``mujoco.rollout`` on :func:`stepping_model`, and the steps whose sensor shows a
+    penetration are re-examined for the geom pairs.
     """
     wall0 = time.perf_counter()
-    dt_plan = float(t_plan[1] - t_plan[0]) if len(t_plan) > 1 else model.opt.timestep
-    sub = int(round(dt_plan / model.opt.timestep))
-    if len(t_plan) > 1 and abs(sub * model.opt.timestep - dt_plan) > 1e-9:
-        raise ValueError(f"plan step {dt_plan} s is not a multiple of the timestep "
-                         f"{model.opt.timestep} s")
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, PENETRATION_SENSOR)
+    if sid < 0 or model.sensor_type[sid] != mujoco.mjtSensor.mjSENS_CONTACT:
+        raise ValueError(f"the model has no contact sensor {PENETRATION_SENSOR!r}: build it "
+                         "with sim.simulate.add_penetration_sensor(spec)")
+    sadr = int(model.sensor_adr[sid])
     qidx = joint_qpos_index(model, joint_names)
     aidx = actuator_index(model, joint_names)
-    spline = CubicSpline(t_plan, q_plan, axis=0, bc_type="clamped") if len(t_plan) > 1 else None
-    n_steps = (len(t_plan) - 1) * sub
-    ts = np.arange(n_steps + 1) * model.opt.timestep + t_plan[0]
-    # set-points at every step (only positions are needed per step)
-    q_d = spline(ts) if spline is not None else q_plan
-    # servo set-points with the velocity lead (see velocity_lead)
-    q_d = q_d + velocity_lead(model, aidx) * (spline(ts, 1) if spline is not None else 0.0)
-    qd_p = spline(t_plan, 1) if spline is not None else np.zeros_like(q_plan)
-    qdd_p = spline(t_plan, 2) if spline is not None else np.zeros_like(q_plan)
-    # feed-forward at plan rate, linearly interpolated between plan samples
-    ff_plan = feedforward(model, qidx, aidx, q_plan, qd_p, qdd_p)
-    ff = np.stack([np.interp(ts, t_plan, ff_plan[:, k]) for k in range(model.nv)], axis=-1) \
-        if spline is not None else ff_plan
-
-    d = mujoco.MjData(model)
+    m = stepping_model(model)
+    d = mujoco.MjData(m)
     d.qpos[qidx] = q_plan[0]
     d.ctrl[aidx] = q_plan[0]
-    mujoco.mj_forward(model, d)
+    mujoco.mj_forward(m, d)
+    u = servo_inputs(m, joint_names, t_plan, q_plan, ctrl0=d.ctrl.copy())
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, full))
+    mujoco.mj_getState(m, d, state, full)
+    iq = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_TIME)  # FULLPHYSICS: time, qpos, qvel..
     N = len(t_plan)
     qpos = np.empty((N, model.nq))
     qvel = np.empty((N, model.nv))
     qpos[0], qvel[0] = d.qpos, d.qvel
     contacts: list[ContactEvent] = []
     seen: set[tuple[int, int]] = set()
-    ctrl = _setter(d.ctrl, aidx)
-    qfrc = d.qfrc_applied
-    step = mujoco.mj_step
-    d_qpos, d_qvel = d.qpos, d.qvel
-    k = 0
-    for i in range(1, N):
-        for _ in range(sub):
-            k += 1
-            # the step from ts[k-1] to ts[k] starts in the state of ts[k-1]: set-point and
-            # feed-forward of that instant (feedforward() pairs ctrl = q with the same q; a
-            # set-point one step ahead adds kp qdot dt, 0.1 deg of lag on a fast wrist)
-            ctrl(q_d[k - 1])
-            qfrc[:] = ff[k - 1]
-            step(model, d)
-            if d.ncon:
-                dist = d.contact.dist
-                if dist.min() < 0.0:
-                    _record_contacts(model, d, collision_filter, seen, contacts)
-        qpos[i], qvel[i] = d_qpos, d_qvel
-        if progress is not None and i % 500 == 0:
-            progress(i / (N - 1))
+    spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+    controls = np.concatenate([u.ctrl, u.qfrc], axis=1)
+    scratch = mujoco.MjData(m)
+    for i0 in range(0, N - 1, ROLLOUT_SAMPLES):
+        i1 = min(i0 + ROLLOUT_SAMPLES, N - 1)
+        k0, k1 = i0 * u.sub, i1 * u.sub
+        states, sens = rollout.rollout(m, d, state[None], controls[None, k0:k1],
+                                       control_spec=spec,
+                                       initial_warmstart=d.qacc_warmstart.copy()[None])
+        states, sens = states[0], sens[0]
+        rec = states[u.sub - 1::u.sub]  # the states at plan samples i0 + 1 .. i1
+        qpos[i0 + 1:i1 + 1] = rec[:, iq:iq + model.nq]
+        qvel[i0 + 1:i1 + 1] = rec[:, iq + model.nq:iq + model.nq + model.nv]
+        # sensordata of step k is evaluated in the state the step starts from
+        hit = np.flatnonzero((sens[:, sadr] > 0) & (sens[:, sadr + 1] < 0.0))
+        for j in hit:
+            before = state if j == 0 else states[j - 1]
+            mujoco.mj_setState(m, scratch, before, full)
+            mujoco.mj_kinematics(m, scratch)
+            mujoco.mj_collision(m, scratch)
+            _record_contacts(model, scratch, collision_filter, seen, contacts)
+        state = states[-1].copy()
+        if progress is not None:
+            progress(i1 / (N - 1))
     warnings = {name: int(d.warning[i].number) for name, i in WARNINGS.items()
                 if d.warning[i].number}
     if warnings:
         log.warning("MuJoCo warnings during simulation: %s", warnings)
     return SimResult(t=np.asarray(t_plan, dtype=float), qpos=qpos, qvel=qvel, contacts=contacts,
-                     warnings=warnings, wall_s=time.perf_counter() - wall0, steps=k)
+                     warnings=warnings, wall_s=time.perf_counter() - wall0,
+                     steps=len(u.ctrl))

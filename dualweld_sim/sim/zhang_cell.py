@@ -36,6 +36,7 @@ from .. import transforms as tf
 from ..errors import InputError
 from ..transforms import checked_rigid
 from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
+from .simulate import add_penetration_sensor
 
 #: the generated single-arm model (scripts/gen_models.py)
 ARM_MJCF = Path(__file__).resolve().parents[2] / "models" / "zhang2012_arm" / "zhang2012_arm.xml"
@@ -282,6 +283,7 @@ def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None) -> mujoco.MjSp
                  ("world", "r1/base"), ("world", "r2/base")):
         spec.add_exclude(bodyname1=a, bodyname2=b)
     set_clearance_gap(spec, CLEARANCE_MARGIN)
+    add_penetration_sensor(spec)
     q_home = np.concatenate(home)
     spec.add_key(name="home", qpos=q_home, ctrl=q_home)
     return spec
