@@ -324,5 +324,5 @@ def render_video(stage: StagedOutput, model, plan, sim, qidx, checks, scene,
     settings = VideoSettings(width=scene.output.width, height=scene.output.height, fps=fps)
     cb = default_progress(len(times)) if progress else None
     render_pass(model, times, qpos, stage.path("pass.mp4"), bead_site="work_frame",
-                bead_points=plan.seam_p, bead_count=bead_count, overlay=overlay, overlay_ok=ok,
-                settings=settings, progress=cb)
+                bead_points=plan.seam_p, bead_normals=plan.seam_n, bead_count=bead_count,
+                overlay=overlay, overlay_ok=ok, settings=settings, progress=cb)

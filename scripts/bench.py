@@ -458,7 +458,8 @@ def bench_seam2(quick: bool) -> dict:
 # ---------------------------------------------------------------------------------------------
 def bench_render(quick: bool, frames: int = 90) -> dict:
     from dualweld_sim import pipeline, scene
-    from dualweld_sim.render.video import VideoSettings, _ensure_offscreen_buffer, render_pass
+    from dualweld_sim.render.video import (VideoSettings, _ensure_offscreen_buffer,
+                                          make_renderer, render_pass)
 
     sc = scene.load()
     _, model = pipeline.build_cell_model(sc)
@@ -479,11 +480,16 @@ def bench_render(quick: bool, frames: int = 90) -> dict:
     times = np.arange(frames) / s.fps
     counts = np.linspace(0, len(plan.seam_p), frames)
     overlay = [[f"{sc.name}   t = {t:6.2f} s   weld_arc1", "checks: all passing"] for t in times]
-    _ensure_offscreen_buffer(model, s.width, s.height)
-    renderer = mujoco.Renderer(model, s.height, s.width, max_geom=s.max_geom)
+    # both loops draw with the same renderer: its GL context and shader compilation (paid
+    # once per process, measured here) are not per-frame work
+    t0 = time.perf_counter()
+    renderer = make_renderer(model, s)
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, s.camera)
     d = mujoco.MjData(model)
-    img = np.empty((s.height, s.width, 3), dtype=np.uint8)
+    mujoco.mj_forward(model, d)
+    renderer.update_scene(d, camera=cam)
+    img = renderer.render()
+    out["render_setup_s"] = time.perf_counter() - t0  # GL context + first frame
 
     def bare():
         for i in range(frames):
@@ -499,8 +505,9 @@ def bench_render(quick: bool, frames: int = 90) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         def ours():
             render_pass(model, times, qpos, Path(tmp) / "bench.mp4", bead_points=plan.seam_p,
+                        bead_normals=plan.seam_n,
                         bead_count=counts, overlay=overlay, overlay_ok=[True] * frames,
-                        settings=s)
+                        settings=s, renderer=renderer)
 
         r_ours, r_bare = paired(ours, bare, repeat=3)
     renderer.close()

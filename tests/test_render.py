@@ -13,7 +13,8 @@ import pytest  # noqa: E402
 from dualweld_sim.errors import InputError  # noqa: E402
 from dualweld_sim.render import (VideoSettings, default_progress, extract_frames,  # noqa: E402
                                  plot_joints, plot_series, plot_tool_paths, render_pass)
-from dualweld_sim.render.video import _Bead, _simplify_polyline  # noqa: E402
+from dualweld_sim.render.video import (LINE_BELOW_PX, _Bead, _pixel_length,  # noqa: E402
+                                        _simplify_polyline, make_renderer)
 
 ARM_XML = """
 <mujoco model="tiny_cell">
@@ -153,7 +154,7 @@ def test_bead_decimation_never_overflows(model):
     scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 20)
     mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, mujoco.MjvCamera(),
                            mujoco.mjtCatBit.mjCAT_ALL, scene)
-    added = bead.add_to_scene(data, scene, 0)
+    added = bead.add_to_scene(data, scene, 0, 480)
     assert 0 < added <= 20 and scene.ngeom <= scene.maxgeom
 
 
@@ -165,6 +166,108 @@ def test_simplify_polyline_and_partial_bead(model):
     np.testing.assert_allclose(poly[0], line[0])
     np.testing.assert_allclose(poly[-1], [0.495, 0, 0])
     assert len(bead.local_polyline(0)) == 0 and len(bead.local_polyline(1)) == 1
+
+
+def _scene_at(model, distance: float):
+    """A scene seen by a free camera ``distance`` m from the work frame (fovy 45 deg)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    cam = mujoco.MjvCamera()
+    cam.lookat[:] = data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE,
+                                                      "work_frame")]
+    cam.distance, cam.azimuth, cam.elevation = distance, 90.0, -90.0  # looking straight down
+    scene = mujoco.MjvScene(model, maxgeom=model.ngeom + 200)
+    mujoco.mjv_updateScene(model, data, mujoco.MjvOption(), None, cam,
+                           mujoco.mjtCatBit.mjCAT_ALL, scene)
+    return data, scene
+
+
+def test_far_bead_segments_are_lines_of_the_tube_width_on_its_crest(model):
+    """Seen from 20 m at 480 px, an 8 mm bead is 0.23 px across: lines of that width, lifted
+    by the radius along the surface normal; from 0.3 m (12 px) capsules on the points."""
+    pts = _seam()
+    nrm = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    bead = _Bead(model, "work_frame", pts, np.array([len(pts)]), 0.004, (1, 0, 0, 1),
+                 normals=nrm)
+    data, scene = _scene_at(model, 20.0)
+    base = scene.ngeom
+    n = bead.add_to_scene(data, scene, 0, 480)
+    geoms = [scene.geoms[base + j] for j in range(n)]
+    assert n == len(bead.keep) - 1
+    assert all(g.type == mujoco.mjtGeom.mjGEOM_LINE for g in geoms)
+    cam = scene.camera[0]
+    px = 2 * np.linalg.norm(np.asarray(cam.pos) - geoms[0].pos) * np.tan(np.deg2rad(22.5)) / 480
+    assert geoms[0].size[0] == pytest.approx(2 * 0.004 / px, rel=0.02)
+    z_site = data.site_xpos[bead.site_id][2]
+    for g in geoms:  # the line runs from pos along the geom's z axis, on the crest
+        assert g.pos[2] == pytest.approx(z_site + 0.004, abs=1e-6)  # float32
+    data, scene = _scene_at(model, 0.3)
+    base = scene.ngeom
+    n = bead.add_to_scene(data, scene, 0, 480)
+    assert LINE_BELOW_PX < 2 * 0.004 / (2 * 0.3 * np.tan(np.deg2rad(22.5)) / 480)
+    assert all(scene.geoms[base + j].type == mujoco.mjtGeom.mjGEOM_CAPSULE for j in range(n))
+
+
+def test_bead_tolerance_is_half_a_pixel_at_the_nearest_point(model):
+    """The chord tolerance follows the camera: half a pixel, never finer than 0.1 radius nor
+    coarser than the radius; the simplified polyline stays within it."""
+    s = dataclasses.replace(SMALL, camera=None, distance=1.0, azimuth=90.0, elevation=-90.0)
+    s = dataclasses.replace(s, lookat=(0.35, 0.0, 0.15))
+    renderer = make_renderer(model, s)
+    try:
+        data = mujoco.MjData(model)
+        from dualweld_sim.render.video import _resolve_camera
+
+        cam = _resolve_camera(model, s)
+        pts = _seam(400)
+        bead = _Bead(model, "work_frame", pts, np.array([400.0]), s.bead_radius, (1, 0, 0, 1))
+        q = np.zeros((3, model.nq))
+        px = _pixel_length(model, data, renderer, cam, q, bead)
+        nearest = np.linalg.norm(bead.world_points(data) - renderer.scene.camera[0].pos,
+                                 axis=1).min()
+        assert px == pytest.approx(2 * nearest * np.tan(np.deg2rad(22.5)) / H, rel=1e-6)
+        for tol, want in ((0.5 * px, 0.5 * px), (1e-9, 0.1 * s.bead_radius), (1.0, s.bead_radius)):
+            bead.simplify(tol)
+            assert bead.tol == pytest.approx(min(max(want, 0.1 * s.bead_radius), s.bead_radius))
+            kept = pts[bead.keep]
+            seg = np.linalg.norm(np.diff(kept, axis=0), axis=1)
+            assert len(bead.keep) >= 2 and np.all(seg > 0)
+            # every dropped point lies within tol of the polyline of kept points
+            for i in range(len(pts)):
+                j = min(np.searchsorted(bead.keep, i, side="right") - 1, len(bead.keep) - 2)
+                a, b = kept[j], kept[j + 1]
+                u = np.clip((pts[i] - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1)
+                assert np.linalg.norm(pts[i] - (a + u * (b - a))) <= bead.tol + 1e-12
+    finally:
+        renderer.close()
+
+
+def test_a_given_renderer_is_reused_and_left_open(model, tmp_path):
+    t, q = _traj(model, 4)
+    r = make_renderer(model, SMALL)
+    try:
+        for name in ("a.mp4", "b.mp4"):
+            render_pass(model, t, q, tmp_path / name, bead_points=_seam(), settings=SMALL,
+                        renderer=r)
+        a, b = _read(tmp_path / "a.mp4"), _read(tmp_path / "b.mp4")
+        assert len(a) == len(b) == 4 and all(np.array_equal(x, y) for x, y in zip(a, b))
+        r.update_scene(mujoco.MjData(model))  # still open
+        with pytest.raises(InputError, match="renderer given"):
+            render_pass(model, t, q, tmp_path / "c.mp4",
+                        settings=dataclasses.replace(SMALL, width=W - 2), renderer=r)
+    finally:
+        r.close()
+
+
+def test_bad_bead_normals_are_refused(model, tmp_path):
+    t, q = _traj(model, 2)
+    pts = _seam()
+    with pytest.raises(InputError, match="bead_normals"):
+        render_pass(model, t, q, tmp_path / "x.mp4", bead_points=pts,
+                    bead_normals=np.ones_like(pts), settings=SMALL)
+    with pytest.raises(InputError, match="without bead_points"):
+        render_pass(model, t, q, tmp_path / "x.mp4", bead_normals=np.ones((3, 3)),
+                    settings=SMALL)
 
 
 def test_default_progress_non_tty(capsys):

@@ -53,8 +53,15 @@ class VideoSettings:
         lookat: free-camera target point in world coordinates (m); ``None`` -> model centre.
         distance: free-camera distance from ``lookat`` (m); ``None`` -> 1.5 x model extent.
         azimuth, elevation: free-camera angles (deg).
-        quality: imageio/ffmpeg quality, 1 (worst) .. 10 (best); 7 maps to x264 CRF 15.
+        quality: imageio/ffmpeg quality, 1 (worst) .. 10 (best), mapped to x264 CRF
+            int(51 (1 - quality / 10)): 6 is CRF 20. Against the rendered frames of seam 2 it
+            measured 35.6 dB PSNR at 3.8 kB/frame and 8.6 ms/frame of x264 time, CRF 15 (7)
+            36.7 dB at 8.5 kB and 12.6 ms: the encoder shares the two CPU cores with the
+            renderer, so the finer setting cost frames/s for no visible gain.
         preset: x264 speed preset ("ultrafast" .. "veryslow").
+        encoder_threads: x264 threads; 0 lets x264 choose (1.5 per core). One thread keeps up
+            with a CPU renderer (8.6 ms of a ~45 ms frame here) and leaves llvmpipe the other
+            core: render + encode measured 0.83x of the bare renderer against 0.80x.
         max_geom: capacity of the scene's geom buffer (model geoms + bead capsules). If the bead
             would not fit, it is decimated (a warning is logged), never truncated to a crash.
         font_scale: overlay text height as a fraction of the frame height.
@@ -72,8 +79,9 @@ class VideoSettings:
     distance: float | None = None
     azimuth: float = 135.0
     elevation: float = -25.0
-    quality: float = 7.0
+    quality: float = 6.0
     preset: str = "veryfast"
+    encoder_threads: int = 1
     max_geom: int = 10000
     font_scale: float = 1.0 / 36.0
 
@@ -108,6 +116,8 @@ def _check_settings(s: VideoSettings) -> None:
         raise InputError(f"video quality must be in [1, 10], got {s.quality}")
     if not s.bead_radius > 0:
         raise InputError(f"bead_radius must be > 0 m, got {s.bead_radius}")
+    if s.encoder_threads < 0:
+        raise InputError(f"encoder_threads must be >= 0, got {s.encoder_threads}")
     if s.max_geom < 1:
         raise InputError(f"max_geom must be >= 1, got {s.max_geom}")
 
@@ -192,45 +202,75 @@ def _simplify_polyline(points: np.ndarray, tol: float) -> np.ndarray:
     return np.asarray(keep)
 
 
+#: bead segments at most this many pixels across are drawn as lines (see _Bead.add_to_scene)
+LINE_BELOW_PX = 6.0
+
+
 class _Bead:
-    """The bead polyline in a site frame, and the capsules for a given laid count."""
+    """The bead polyline in a site frame, and the geoms drawing it for a given laid count."""
 
     def __init__(self, model: mujoco.MjModel, site: str, points: np.ndarray,
-                 counts: np.ndarray, radius: float, rgba: Sequence[float]):
+                 counts: np.ndarray, radius: float, rgba: Sequence[float],
+                 normals: np.ndarray | None = None):
         self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
         if self.site_id < 0:
             avail = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
             raise InputError(f"bead site {site!r} is not in the model; sites: {avail or 'none'}")
         self.points = points
+        # the bead's crest (points lifted by the radius along the surface normal) or None
+        self.crest = None if normals is None else points + radius * normals
         self.counts = counts
         self.radius = float(radius)
         self.rgba = np.asarray(rgba, dtype=np.float32)
-        self.keep = _simplify_polyline(points, tol=0.1 * radius)
+        self.simplify(0.1 * radius)
         self._warned = False
         self._zero3 = np.zeros(3)
         self._eye9 = np.eye(3).ravel()
 
-    def local_polyline(self, count: float) -> np.ndarray:
-        """Laid bead points (M, 3) in the site frame for a laid count (may be fractional)."""
-        k = len(self.points)
+    def simplify(self, tol: float) -> None:
+        """Draw the bead to within ``tol`` (m) of its points, clamped to [0.1, 1] x radius."""
+        self.tol = min(max(float(tol), 0.1 * self.radius), self.radius)
+        self.keep = _simplify_polyline(self.points, tol=self.tol)
+
+    def world_points(self, data: mujoco.MjData) -> np.ndarray:
+        """All bead points (K, 3) in world coordinates (m) for the site's current pose."""
+        rot = data.site_xmat[self.site_id].reshape(3, 3)
+        return self.points @ rot.T + data.site_xpos[self.site_id]
+
+    def local_polyline(self, count: float, of: np.ndarray | None = None) -> np.ndarray:
+        """Laid bead points (M, 3) in the site frame for a laid count (may be fractional);
+        ``of`` (K, 3) takes the same samples of another per-point array (the crest)."""
+        arr = self.points if of is None else of
+        k = len(arr)
         c = min(max(float(count), 0.0), float(k))
         n = int(math.floor(c))
         if n == 0:
-            return self.points[:0]
+            return arr[:0]
         m = int(np.searchsorted(self.keep, n - 1))  # kept indices strictly before the tip
-        pts = [self.points[self.keep[:m]], self.points[n - 1:n]]
+        pts = [arr[self.keep[:m]], arr[n - 1:n]]
         frac = c - n
         if frac > 1e-9 and n < k:
-            pts.append((self.points[n - 1] + frac * (self.points[n] - self.points[n - 1]))[None])
+            pts.append((arr[n - 1] + frac * (arr[n] - arr[n - 1]))[None])
         return np.concatenate(pts, axis=0)
 
-    def add_to_scene(self, data: mujoco.MjData, scene: mujoco.MjvScene, frame: int) -> int:
-        """Append the bead capsules for ``frame`` to ``scene``; returns how many were added."""
+    def add_to_scene(self, data: mujoco.MjData, scene: mujoco.MjvScene, frame: int,
+                     height: int) -> int:
+        """Append the bead for ``frame`` to ``scene`` (updated for this frame's camera, drawn
+        ``height`` pixels high); returns how many geoms were added.
+
+        A segment whose tube would be at most LINE_BELOW_PX pixels across is drawn as a GL
+        line of the tube's projected width along the bead's crest (lifted by the radius along
+        the surface normal, out of a groove; toward the camera without normals); a capsule
+        of that size shows no shading and costs ~40x more to draw on the CPU. Nearer
+        segments are capsules."""
         local = self.local_polyline(self.counts[frame])
         if len(local) == 0:
             return 0
         rot = data.site_xmat[self.site_id].reshape(3, 3)
-        world = local @ rot.T + data.site_xpos[self.site_id]
+        origin = data.site_xpos[self.site_id]
+        world = local @ rot.T + origin  # only the laid points
+        crest = None if self.crest is None else \
+            self.local_polyline(self.counts[frame], self.crest) @ rot.T + origin
         free = scene.maxgeom - scene.ngeom
         nseg = max(len(world) - 1, 1)
         if free <= 0:
@@ -239,18 +279,34 @@ class _Bead:
         if nseg > free:
             idx = np.unique(np.round(np.linspace(0, len(world) - 1, free + 1)).astype(int))
             world = world[idx]
+            crest = None if crest is None else crest[idx]
             self._warn(f"bead decimated to {len(world) - 1} capsules to fit the scene geom buffer "
                        f"({scene.maxgeom}); raise VideoSettings.max_geom for full detail")
         if len(world) == 1:
             world = np.repeat(world, 2, axis=0)  # a zero-length capsule: a sphere
+            crest = None
+        cam = scene.camera[0]
+        to_cam = np.asarray(cam.pos, dtype=float) - world
+        dist = np.linalg.norm(to_cam, axis=1)
+        if cam.orthographic:
+            px = np.full(len(world), (cam.frustum_top - cam.frustum_bottom) / height)
+        else:
+            px = 2.0 * dist * cam.frustum_top / cam.frustum_near / height  # m per pixel
+        across = 2.0 * self.radius / np.maximum(px[:-1], px[1:])  # tube width, pixels
+        lifted = crest if crest is not None else \
+            world + self.radius * to_cam / np.maximum(dist, 1e-9)[:, None]
         geoms = scene.geoms
         base = scene.ngeom
-        cap = mujoco.mjtGeom.mjGEOM_CAPSULE
+        cap, line = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_LINE
         nadd = len(world) - 1
         for j in range(nadd):
             g = geoms[base + j]
-            mujoco.mjv_initGeom(g, cap, self._zero3, self._zero3, self._eye9, self.rgba)
-            mujoco.mjv_connector(g, cap, self.radius, world[j], world[j + 1])
+            if across[j] <= LINE_BELOW_PX and len(local) > 1:  # not a lone sphere
+                mujoco.mjv_initGeom(g, line, self._zero3, self._zero3, self._eye9, self.rgba)
+                mujoco.mjv_connector(g, line, float(across[j]), lifted[j], lifted[j + 1])
+            else:
+                mujoco.mjv_initGeom(g, cap, self._zero3, self._zero3, self._eye9, self.rgba)
+                mujoco.mjv_connector(g, cap, self.radius, world[j], world[j + 1])
         scene.ngeom = base + nadd
         return nadd
 
@@ -321,19 +377,64 @@ class _Overlay:
         region[:] = np.asarray(img)
 
 
+#: what the drawn bead may deviate from its points, in pixels of the frame: each capsule costs
+#: ~0.2 ms to draw on the CPU (Mesa llvmpipe), so no finer than the picture shows
+BEAD_TOLERANCE_PX = 0.5
+
+
+def _pixel_length(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.Renderer,
+                  camera: int | mujoco.MjvCamera, qpos: np.ndarray, bead: _Bead,
+                  samples: int = 16) -> float:
+    """The world length (m) of one pixel at the bead point nearest the camera, smallest over
+    ``samples`` frames spread over the pass."""
+    best = math.inf
+    for i in np.unique(np.linspace(0, len(qpos) - 1, samples).astype(int)):
+        data.qpos[:] = qpos[i]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_camlight(model, data)
+        renderer.update_scene(data, camera=camera)
+        cam = renderer.scene.camera[0]
+        if cam.orthographic:
+            px = (cam.frustum_top - cam.frustum_bottom) / renderer.height
+        else:
+            dist = float(np.linalg.norm(bead.world_points(data) - cam.pos, axis=1).min())
+            px = 2.0 * dist * cam.frustum_top / cam.frustum_near / renderer.height
+        best = min(best, px)
+    return best
+
+
 # --------------------------------------------------------------------------------------------
 # the pass
+
+
+def make_renderer(model: mujoco.MjModel,
+                  settings: VideoSettings = VideoSettings()) -> mujoco.Renderer:
+    """An offscreen renderer of ``model`` at the settings' frame size (the model's offscreen
+    buffer is enlarged in place if needed); the caller closes it."""
+    _check_settings(settings)
+    _ensure_offscreen_buffer(model, settings.width, settings.height)
+    try:
+        return mujoco.Renderer(model, settings.height, settings.width,
+                               max_geom=settings.max_geom)
+    except Exception as exc:
+        raise RuntimeError(
+            f"could not create the MuJoCo offscreen renderer ({exc}); on a headless machine set "
+            f"MUJOCO_GL=egl (current: {os.environ.get('MUJOCO_GL', 'unset')}) before importing "
+            "mujoco") from exc
 
 
 def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
                 out_path: pathlib.Path | str, *,
                 bead_site: str = "work_frame",
                 bead_points: np.ndarray | None = None,
+                bead_normals: np.ndarray | None = None,
                 bead_count: np.ndarray | None = None,
                 overlay: Sequence[Sequence[str]] | None = None,
                 overlay_ok: Sequence[bool] | None = None,
                 settings: VideoSettings = VideoSettings(),
-                progress: ProgressFn | None = None) -> RenderStats:
+                progress: ProgressFn | None = None,
+                renderer: mujoco.Renderer | None = None) -> RenderStats:
     """Render a joint trajectory to an H.264 MP4, one video frame per row of ``qpos``.
 
     Per frame: ``data.qpos = qpos[i]``, ``mj_kinematics`` + ``mj_comPos`` + ``mj_camlight``
@@ -356,6 +457,9 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
             workpiece frame; the part may move with a positioner).
         bead_points: (K, 3) seam points in the ``bead_site`` frame (m), in weld order. ``None``
             draws no bead.
+        bead_normals: (K, 3) unit outward surface normals at ``bead_points`` (same frame):
+            the bead sits on the surface and its crest shows out of a groove. ``None``: the
+            crest is taken toward the camera.
         bead_count: (F,) how many of ``bead_points`` are laid at each frame, in [0, K]; a
             fractional part extends the bead partway to the next point. ``None`` -> all K laid
             in every frame.
@@ -365,6 +469,10 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
         settings: size, camera, flags, bead look and encoder settings.
         progress: called as ``progress(frames_done, frames_total)`` after every frame (see
             :func:`default_progress`).
+        renderer: an open renderer of ``model`` at the settings' size (:func:`make_renderer`),
+            left open, for rendering several passes without creating a GL context (~0.25 s)
+            and compiling its shaders (~0.27 s on the first frame, Mesa llvmpipe) each time.
+            ``None``: one is made for this pass and closed after it.
 
     Returns:
         RenderStats with the frame count, the wall-clock seconds and the throughput (frames/s).
@@ -412,10 +520,18 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
                                  f"got shape {counts.shape}")
             if np.any(counts < 0) or np.any(counts > len(pts)):
                 raise InputError(f"bead_count must lie in [0, {len(pts)}]")
+        nrm = None
+        if bead_normals is not None:
+            nrm = np.asarray(bead_normals, dtype=float)
+            if nrm.shape != pts.shape or not np.all(np.isfinite(nrm)) or \
+                    np.any(np.abs(np.linalg.norm(nrm, axis=1) - 1.0) > 1e-6):
+                raise InputError(f"bead_normals must be finite unit vectors of the shape of "
+                                 f"bead_points {pts.shape}, got shape {nrm.shape}")
         if len(pts):
-            bead = _Bead(model, bead_site, pts, counts, settings.bead_radius, settings.bead_rgba)
-    elif bead_count is not None:
-        raise InputError("bead_count given without bead_points")
+            bead = _Bead(model, bead_site, pts, counts, settings.bead_radius, settings.bead_rgba,
+                         normals=nrm)
+    elif bead_count is not None or bead_normals is not None:
+        raise InputError("bead_count or bead_normals given without bead_points")
 
     if overlay is not None and len(overlay) != nframes:
         raise InputError(f"overlay has {len(overlay)} entries for {nframes} frames")
@@ -428,14 +544,14 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
     _ensure_offscreen_buffer(model, settings.width, settings.height)
 
     data = mujoco.MjData(model)
-    try:
-        renderer = mujoco.Renderer(model, settings.height, settings.width,
-                                   max_geom=settings.max_geom)
-    except Exception as exc:
-        raise RuntimeError(
-            f"could not create the MuJoCo offscreen renderer ({exc}); on a headless machine set "
-            f"MUJOCO_GL=egl (current: {os.environ.get('MUJOCO_GL', 'unset')}) before importing "
-            "mujoco") from exc
+    own = renderer is None
+    if own:
+        renderer = make_renderer(model, settings)
+    elif (renderer.model is not model or renderer.width != settings.width
+          or renderer.height != settings.height):
+        raise InputError(f"the renderer given draws {renderer.width}x{renderer.height} of another "
+                         f"model or size; this pass needs {settings.width}x{settings.height} of "
+                         "its own model")
 
     text = _Overlay(settings.height, settings.font_scale) \
         if (overlay is not None or overlay_ok is not None) else None
@@ -446,10 +562,15 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
     tmp = pathlib.Path(tmp_name)
     writer = None
     try:
+        if bead is not None:
+            bead.simplify(BEAD_TOLERANCE_PX
+                          * _pixel_length(model, data, renderer, camera, qpos, bead))
         writer = imageio.get_writer(
             tmp, format="FFMPEG", mode="I", fps=settings.fps, codec="libx264",
             quality=float(settings.quality), macro_block_size=2, pixelformat="yuv420p",
-            ffmpeg_log_level="error", output_params=["-preset", settings.preset])
+            ffmpeg_log_level="error",
+            output_params=["-preset", settings.preset]
+            + (["-threads", str(settings.encoder_threads)] if settings.encoder_threads else []))
         frame = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
         for i in range(nframes):
             data.qpos[:] = qpos[i]
@@ -460,7 +581,7 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
             flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
             flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = settings.reflections
             if bead is not None:
-                bead.add_to_scene(data, renderer.scene, i)
+                bead.add_to_scene(data, renderer.scene, i, settings.height)
             renderer.render(out=frame)
             if text is not None:
                 text.draw(frame,
@@ -480,7 +601,8 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
             tmp.unlink()
         raise
     finally:
-        renderer.close()
+        if own:
+            renderer.close()
     seconds = time.perf_counter() - t_start
     stats = RenderStats(frames=nframes, seconds=seconds, fps=nframes / seconds)
     logger.info("rendered %d frames to %s in %.1f s (%.1f frames/s)",
