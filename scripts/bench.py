@@ -347,7 +347,9 @@ def bench_seam2(quick: bool) -> dict:
             run()
     walls = [w for w, _, _ in runs]
     parts = {k: statistics.median(t[k] for _, t, _ in runs) for k in runs[0][1]}
-    pcs = [t["plan_s"] + t["sim_s"] + t["check_s"] for _, t, _ in runs]
+    # plan + simulate + check: the checks are the geometry (clearance and collision of the
+    # planned and the simulated joints) and the evaluation of every check against its limit
+    pcs = [t["plan_s"] + t["sim_s"] + t["geometry_s"] + t["check_s"] for _, t, _ in runs]
     out["seam2_passed"] = all(p for _, _, p in runs)
     out["seam2_run_s"] = statistics.median(pcs)  # plan + simulate + check
     out["seam2_run"] = {"median_s": statistics.median(pcs), "min_s": min(pcs),
@@ -574,7 +576,9 @@ def bench_scaling(quick: bool) -> dict:
             out["samples"].append({"factor": f, "samples": n,
                                    "plan_s": tm["plan_s"], "sim_s": tm["sim_s"],
                                    "check_s": tm["check_s"],
-                                   "plan_sim_check_s": tm["plan_s"] + tm["sim_s"] + tm["check_s"],
+                                   "geometry_s": tm["geometry_s"],
+                                   "plan_sim_check_s": tm["plan_s"] + tm["sim_s"]
+                                   + tm["geometry_s"] + tm["check_s"],
                                    "total_s": wall, "passed": rr.report["passed"],
                                    "failed_checks": rr.report.get("failed_checks")})
         s0 = out["samples"][0]
