@@ -32,8 +32,20 @@ for p in (REPO, REPO / "scripts"):
     if str(p) not in sys.path:  # run from a checkout without installing
         sys.path.insert(0, str(p))
 
-from gen_models import (SKY_AND_FLOOR_ASSETS, Prim, box, cyl, fmt, geom_xml,  # noqa: E402
-                        link_inertial, pose_attrs, rot_x, rot_z)
+from gen_models import (  # noqa: E402
+    SKY_AND_FLOOR_ASSETS,
+    VISUAL_INSET,
+    Prim,
+    box,
+    cyl,
+    fmt,
+    geom_xml,
+    link_inertial,
+    pose_attrs,
+    rot_x,
+    rot_z,
+    visual_prims,
+)
 
 from dualweld_sim.robots import fdv8  # noqa: E402
 
@@ -218,8 +230,9 @@ def arm_xml() -> str:
         lo, hi = ranges[i - 1]
         add(f'{inner}<joint name="joint{i}" class="{_joint_class(i)}" '
             f'range="{fmt(lo)} {fmt(hi)}"/>  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->')
-        for p in prims[i - 1]:
-            add(geom_xml(p, "visual", inner))
+        # visual twins: box faces flush with a cylinder cap pulled back (gen_models.VISUAL_INSET)
+        for p, v in zip(prims[i - 1], visual_prims(prims[i - 1])):
+            add(geom_xml(v, "visual", inner))
             add(geom_xml(p, "collision", inner))
         indent = inner
     T_tip = torch_tip_pose(rows)
@@ -518,6 +531,10 @@ feed-forward (`mj_inverse`), so the gains only shape the response to disturbance
 - Link shapes: cylinders and boxes sized to Table I's lengths; radii, housings and the base drum
   are guesses for an arm of this class, not CAD. Masses: {sum(LINK_MASS):g} kg moving plus a
   {TORCH_MASS:g} kg torch, uniform solids of the collision primitives.
+- Visual geoms are the collision primitives drawn in colour, except that a box face flush with a
+  cylinder's end cap (link1's turret box and the J2 drum) is pulled back by
+  {VISUAL_INSET * 1e3:g} mm in the visual geom, so the two surfaces do not z-fight (flicker) in
+  renders; the collision geoms keep the flush faces.
 - The torch: a {TORCH_MOUNT * 1e3:g} mm mount on the flange, a swan neck, a
   {NOZZLE_LENGTH * 1e3:g} mm nozzle of radius {NOZZLE_RADIUS * 1e3:g} mm ending
   {NOZZLE_STANDOFF * 1e3:g} mm before the TCP (the wire sticks out to it); the nozzle's

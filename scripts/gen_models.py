@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -137,6 +137,53 @@ LINK_PRIMS: tuple[list[Prim], ...] = (
     # link6, flange plate ending at FLANGE_FACE along z6
     [cyl("flange_plate", (0, 0, 0.075), (0, 0, FLANGE_FACE), 0.05, "dark")],
 )
+
+
+#: visual-only pull-back (m) of a box face that lies flush with a cylinder end cap of its link
+#: (same plane, same outward normal, a common area): two coincident drawn surfaces z-fight, i.e.
+#: the depth test orders them at random per pixel and the render shows a flickering speckle of
+#: both colours (the turret box of link1 is as wide as its joint-2 motor drum). The box face
+#: moves back into the box, so the cap is drawn whole; 1 mm is invisible at the cameras'
+#: distances and ~30 depth steps. Collision geoms (hence masses, inertias, clearances) keep the
+#: flush faces.
+VISUAL_INSET = 0.001
+
+
+def _flush_cap_sides(box_prim: Prim, c: Prim) -> list[tuple[int, float]]:
+    """(axis k, side +-1) of each face of ``box_prim`` flush with an end cap of cylinder ``c``
+    whose disc overlaps the face over an area (the cylinder's axis along a link-frame axis)."""
+    a, b = np.array(c.a, dtype=float), np.array(c.b, dtype=float)
+    d = b - a
+    k = int(np.argmax(np.abs(d)))
+    if np.abs(np.delete(d, k)).max() > 1e-12:
+        return []  # a tilted cylinder: its caps are not parallel to a box face
+    centre, half = np.array(box_prim.a, dtype=float), np.array(box_prim.half, dtype=float)
+    i, j = (x for x in range(3) if x != k)
+    dist = np.hypot(max(abs(a[i] - centre[i]) - half[i], 0.0),
+                    max(abs(a[j] - centre[j]) - half[j], 0.0))
+    if dist >= c.radius - 1e-9:
+        return []  # the disc misses the face (or touches it along an edge)
+    out = []
+    for end, side in ((b, np.sign(d[k])), (a, -np.sign(d[k]))):
+        if abs(end[k] - (centre[k] + side * half[k])) < 1e-9:
+            out.append((k, float(side)))
+    return out
+
+
+def visual_prims(prims: list[Prim]) -> list[Prim]:
+    """The visual twins of one link's collision ``prims``: equal, but every box face flush with
+    a cylinder end cap of the link is pulled back by VISUAL_INSET (see there)."""
+    out = []
+    for p in prims:
+        if p.kind == "box":
+            sides = {s for c in prims if c.kind == "cylinder" for s in _flush_cap_sides(p, c)}
+            centre, half = np.array(p.a, dtype=float), np.array(p.half, dtype=float)
+            for k, side in sorted(sides):
+                half[k] -= VISUAL_INSET / 2
+                centre[k] -= side * VISUAL_INSET / 2
+            p = replace(p, a=tuple(centre), half=tuple(half))
+        out.append(p)
+    return out
 
 
 def fmt(x: float) -> str:
@@ -332,8 +379,8 @@ def arm_xml(arm: Arm, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
         lo, hi = ranges[i - 1]
         add(f'{inner}<joint name="joint{i}" class="{joint_class(i)}" range="{fmt(lo)} {fmt(hi)}"/>'
             f"  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->")
-        for p in prims:
-            add(geom_xml(p, "visual", inner))
+        for p, v in zip(prims, visual_prims(prims)):
+            add(geom_xml(v, "visual", inner))
             add(geom_xml(p, "collision", inner))
         if i == len(frames):
             add(f'{inner}<site name="flange" {pose_attrs(arm.chain.T_flange)}/>')
@@ -483,10 +530,13 @@ Joint ranges and the actuators' `ctrlrange` are Table 1's working ranges. The ma
   collision primitives, scaled to the assumed mass.
 - Armature, damping, torque limits and gains as in the table above.
 - Visual geoms (group 2) are the collision primitives (group 3) drawn in colour; there are no
-  CAD meshes. `<contact><exclude>` removes the neighbouring-link pairs (base-link1, ...,
-  link5-link6); the other self-collisions are real (the folded arm can hit its pedestal). The
-  forearm housing stops 140 mm short of the wrist centre, so the bare flange clears it over the
-  whole q5 range of +-130 deg.
+  CAD meshes. Where a box face lies flush with a cylinder's end cap (link1's turret box and its
+  joint-2 motor drum), the visual box face is pulled back by {VISUAL_INSET * 1e3:g} mm so that the
+  two surfaces do not z-fight (flicker) in renders; the collision geoms keep the flush faces.
+- `<contact><exclude>` removes the neighbouring-link pairs (base-link1, ..., link5-link6); the
+  other self-collisions are real (the folded arm can hit its pedestal). The forearm housing
+  stops 140 mm short of the wrist centre, so the bare flange clears it over the whole q5 range
+  of +-130 deg.
 - `home` keyframe: q = ({', '.join(f'{x:g}' for x in HOME_DEG)}) deg, upper arm raised, forearm
   vertical, flange pointing down (a wrist-singular pose, fine as a rest pose).
 """

@@ -124,10 +124,12 @@ def _add_workpiece(spec: mujoco.MjSpec, wp: TubeWorkpiece) -> None:
     vis = body.add_geom(name="workpiece/tube_visual", contype=0, conaffinity=0, group=2,
                         material="workpiece/steel", **kw)
     vis.density = 0.0
-    # a dark stripe along the side (y_W = -r), to see the table turn in the video
+    # a dark stripe along the side (y_W = -r), to see the table turn in the video; it stops
+    # 1 mm short of the tube's ends: flush with them, its end faces would z-fight (flicker) with
+    # the tube's end caps, drawn in the same planes
     mark = body.add_geom(name="workpiece/mark_visual", contype=0, conaffinity=0, group=2,
                          material="workpiece/mark", type=mujoco.mjtGeom.mjGEOM_BOX,
-                         pos=[L / 2, -r, 0], size=[L / 2, 0.0015, 0.01])
+                         pos=[L / 2, -r, 0], size=[L / 2 - 0.001, 0.0015, 0.01])
     mark.density = 0.0
 
 

@@ -52,6 +52,7 @@ TIMESTEP = 0.002
 PIPE_SEGMENTS = 48             # facets around each pipe section
 STEEL_DENSITY = 7850.0         # kg/m^3
 TORCH_CLEARANCE = 0.005        # collision geoms stop this much before nozzle_standoff, m
+CONTACT_TIP_PROUD = 0.001      # the (visual) contact tip sticks out of the nozzle this much, m
 GRIPPER_PLATE = 0.02           # palm plate thickness of a gripper on a stem (long tools), m
 
 
@@ -369,9 +370,13 @@ def _add_torch(spec: mujoco.MjSpec, cell: ZhangCellSpec, face: float) -> None:
                   fromto=[*nozzle_back, *(tip - axis * (s + TORCH_CLEARANCE))]).mass = 0.4
     _visual(body, "torch/nozzle_visual", brass, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
             size=[0.011, 0, 0], fromto=[*nozzle_back, *(tip - axis * s)])
-    _visual(body, "torch/contact_tip_visual", copper, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[0.004, 0, 0], fromto=[*(tip - axis * (s + 0.01)), *(tip - axis * s)])
     if s > 1e-4:
+        # the contact tip sticks out of the nozzle mouth: flush with it, its front disc would
+        # z-fight (flicker) with the nozzle's front cap, drawn in the same plane
+        proud = min(CONTACT_TIP_PROUD, s / 2)
+        _visual(body, "torch/contact_tip_visual", copper, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[0.004, 0, 0],
+                fromto=[*(tip - axis * (s + 0.01)), *(tip - axis * (s - proud))])
         _visual(body, "torch/wire_visual", copper, type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                 size=[0.0006, 0, 0], fromto=[*(tip - axis * s), *tip])
     body.add_site(name="torch_tip", pos=tip, quat=_quat(T[:3, :3]), size=[0.004, 0, 0],

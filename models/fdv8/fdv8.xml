@@ -54,7 +54,7 @@
         <joint name="joint1" class="axis_big" range="-2.9670597283903604 2.9670597283903604"/>  <!-- -170 .. 170 deg -->
         <geom class="visual" type="cylinder" fromto="0 0 0.25 0 0 0.34" size="0.17" material="body"/>
         <geom class="collision" type="cylinder" fromto="0 0 0.25 0 0 0.34" size="0.17"/>
-        <geom class="visual" type="box" pos="0.08 0 0.39" size="0.15 0.13 0.06" material="body"/>
+        <geom class="visual" type="box" pos="0.08 0 0.39" size="0.15 0.129 0.06" material="body"/>
         <geom class="collision" type="box" pos="0.08 0 0.39" size="0.15 0.13 0.06"/>
         <geom class="visual" type="cylinder" fromto="0.16 -0.13 0.45 0.16 0.13 0.45" size="0.1" material="dark"/>
         <geom class="collision" type="cylinder" fromto="0.16 -0.13 0.45 0.16 0.13 0.45" size="0.1"/>

@@ -57,7 +57,7 @@
         <joint name="joint1" class="axis_big" range="-3.141592653589793 3.141592653589793"/>  <!-- -180 .. 180 deg -->
         <geom class="visual" type="cylinder" fromto="0 0 -0.55 0 0 -0.27" size="0.25" material="body"/>
         <geom class="collision" type="cylinder" fromto="0 0 -0.55 0 0 -0.27" size="0.25"/>
-        <geom class="visual" type="box" pos="0.12 -0.2 -0.16" size="0.2 0.09 0.12" material="body"/>
+        <geom class="visual" type="box" pos="0.12 -0.2 -0.16" size="0.2 0.089 0.12" material="body"/>
         <geom class="collision" type="box" pos="0.12 -0.2 -0.16" size="0.2 0.09 0.12"/>
         <geom class="visual" type="cylinder" fromto="0.25 -0.29 0 0.25 -0.11 0" size="0.17" material="dark"/>
         <geom class="collision" type="cylinder" fromto="0.25 -0.29 0 0.25 -0.11 0" size="0.17"/>
