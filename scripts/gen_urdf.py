@@ -146,7 +146,9 @@ def link_xml(link: Link, materials: dict[str, str]) -> list[str]:
         if link.com is not None:
             com = np.asarray(link.com, dtype=float)
         L += inertial_xml(com, link.mass, inertia, "    ")
-    for p in link.prims:
+    # visual twins: a box face flush with a cylinder cap pulled back (gen_models.VISUAL_INSET),
+    # so the two do not z-fight in renders; the collision geometry keeps the flush faces
+    for p in gen_models.visual_prims(link.prims):
         org, geo = geometry_xml(p)
         vname = f' name="{p.name}_visual"' if p.name else ""
         L += [f"    <visual{vname}>", f"      {org}", f"      {geo}",

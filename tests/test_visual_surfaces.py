@@ -172,6 +172,16 @@ def test_generated_models_have_no_coincident_visual_surfaces(rel):
     assert coincident_surfaces(model) == []
 
 
+@pytest.mark.parametrize("rel", ["zhang2012_arm/zhang2012_arm.urdf", "ur5e/ur5e.urdf"])
+def test_urdf_arms_as_loaded_have_no_coincident_visual_surfaces(rel):
+    """The URDFs (scripts/gen_urdf.py) through the converter the code uses (visual group 2,
+    collision group 3, as the generated MJCF)."""
+    from dualweld_sim.robots.urdf_mjcf import urdf_to_mjcf
+
+    model = urdf_to_mjcf(REPO / "models" / rel).compile()
+    assert coincident_surfaces(model) == []
+
+
 @pytest.mark.parametrize("name", ["zhang2012_seam2", "my2019_fdv8_helix"])
 def test_cells_have_no_coincident_visual_surfaces(name):
     """The cells add tools, the gripper, workpieces and pedestals fitted to the floor."""

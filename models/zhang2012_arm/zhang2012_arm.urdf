@@ -21,8 +21,8 @@
       <material name="base"/>
     </visual>
     <visual name="pedestal_plate_visual">
-      <origin xyz="0 0 -1.285" rpy="0 0 0"/>
-      <geometry><box size="0.76 0.76 0.03"/></geometry>
+      <origin xyz="0 0 -1.2845" rpy="0 0 0"/>
+      <geometry><box size="0.76 0.76 0.029"/></geometry>
       <material name="base"/>
     </visual>
     <collision name="pedestal">
@@ -56,7 +56,7 @@
     </visual>
     <visual>
       <origin xyz="0.12 -0.2 -0.16" rpy="0 0 0"/>
-      <geometry><box size="0.4 0.18 0.24"/></geometry>
+      <geometry><box size="0.4 0.178 0.24"/></geometry>
       <material name="body"/>
     </visual>
     <visual>
