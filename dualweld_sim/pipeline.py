@@ -120,14 +120,16 @@ def _arm_joints(arm) -> list[dict]:
 
 
 def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | None = None,
-        progress: bool = True) -> RunResult:
-    """Run the scene's pass end to end and write every output into ``out_dir``."""
+        progress: bool = True, plots: bool | None = None) -> RunResult:
+    """Run the scene's pass end to end and write every output into ``out_dir``; ``video`` and
+    ``plots`` override the scene's ``[output]`` (None: as the scene says)."""
     from .scene_positioner import PositionerScene
 
     if isinstance(scene, PositionerScene):
         from .pipeline_positioner import run_positioner
 
-        return run_positioner(scene, out_dir, video=video, junit=junit, progress=progress)
+        return run_positioner(scene, out_dir, video=video, junit=junit, progress=progress,
+                              plots=plots)
     timings: dict[str, float] = {}
     say = _stderr if progress else (lambda m: None)
     arm = robots.get(scene.robot_model)
@@ -153,7 +155,8 @@ def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | No
                                   np.tile(lim.upper, 2), np.tile(lim.max_speed, 2),
                                   [(s.name, s.t0, s.t1) for s in plan.segments])
         return write_failed_plan(scene.name, scene.path.name, spec, plan.failure,
-                                 _arm_joints(arm), out_dir, junit, timings, partial)
+                                 _arm_joints(arm), out_dir, junit, timings, partial,
+                                 plots=scene.output.plots if plots is None else plots)
 
     sim, q_sim, geo_plan, geo_sim = simulate_pass(model, JOINT_NAMES, plan.t, plan.q,
                                                   timings, say)
@@ -185,9 +188,10 @@ def run(scene: Scene, out_dir: Path, video: bool | None = None, junit: Path | No
         write_seam_table(stage.path("seam.csv"), plan.seam_time, plan.seam_p, plan.seam_n,
                          plan.seam_t)
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
-        t0 = time.perf_counter()
-        _plots(stage, plan, arm, scene, geo_sim, pd)
-        timings["plots_s"] = time.perf_counter() - t0
+        if scene.output.plots if plots is None else plots:
+            t0 = time.perf_counter()
+            _plots(stage, plan, arm, scene, geo_sim, pd)
+            timings["plots_s"] = time.perf_counter() - t0
         do_video = scene.output.video if video is None else video
         if do_video and plan.failure is None:
             t0 = time.perf_counter()
@@ -220,9 +224,10 @@ class PartialPlan:
 
 def write_failed_plan(scene_name: str, scene_file: str, spec, failure, joints: list[dict],
                       out_dir: Path, junit: Path | None, timings: dict[str, float],
-                      partial: PartialPlan | None = None) -> RunResult:
+                      partial: PartialPlan | None = None, plots: bool = True) -> RunResult:
     """Report a plan that could not be completed: the reach check fails with time and cause;
-    the joints planned up to the failure (``partial``) go to trajectory.csv and plots/."""
+    the joints planned up to the failure (``partial``) go to trajectory.csv and, with
+    ``plots``, plots/."""
     from .checks.check import Check
 
     f = failure
@@ -239,9 +244,10 @@ def write_failed_plan(scene_name: str, scene_file: str, spec, failure, joints: l
     with StagedOutput(out_dir) as stage:
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
         if partial is not None and len(partial.t) >= 2:
+            write_joint_table(stage.path("trajectory.csv"), partial.t, partial.q, partial.names)
+        if partial is not None and len(partial.t) >= 2 and plots:
             from .render.plots import plot_joints
 
-            write_joint_table(stage.path("trajectory.csv"), partial.t, partial.q, partial.names)
             robots = sorted({n.split("/")[0] for n in partial.names},
                             key=[n.split("/")[0] for n in partial.names].index)
             for robot in robots:

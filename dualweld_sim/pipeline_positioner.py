@@ -49,7 +49,8 @@ def paper_law_errors(scene: PositionerScene, cell, q_start: np.ndarray) -> clik.
 
 
 def run_positioner(scene: PositionerScene, out_dir: Path, video: bool | None = None,
-                   junit: Path | None = None, progress: bool = True) -> RunResult:
+                   junit: Path | None = None, progress: bool = True,
+                   plots: bool | None = None) -> RunResult:
     """Run the scene's pass end to end and write every output into ``out_dir``."""
     timings: dict[str, float] = {}
     say = _stderr if progress else (lambda m: None)
@@ -69,7 +70,8 @@ def run_positioner(scene: PositionerScene, out_dir: Path, video: bool | None = N
         partial = PartialPlan(plan.t, plan.q, names, cell.lower, cell.upper, cell.max_speed,
                               [(s.name, s.t0, s.t1) for s in plan.segments])
         return write_failed_plan(scene.name, scene.path.name, spec, plan.failure, joints,
-                                 out_dir, junit, timings, partial)
+                                 out_dir, junit, timings, partial,
+                                 plots=scene.output.plots if plots is None else plots)
     say(f"planned {plan.t[-1]:.1f} s of motion ({len(plan.t)} samples, every one converged, "
         f"max {int(plan.iterations.max())} Newton iterations) in {timings['plan_s']:.2f} s")
 
@@ -114,9 +116,10 @@ def run_positioner(scene: PositionerScene, out_dir: Path, video: bool | None = N
         write_seam_table(stage.path("seam.csv"), plan.seam_time, plan.seam_p, plan.seam_n,
                          plan.seam_t)
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
-        t0 = time.perf_counter()
-        _plots(stage, plan, cell, scene, geo_sim, pd, paper)
-        timings["plots_s"] = time.perf_counter() - t0
+        if scene.output.plots if plots is None else plots:
+            t0 = time.perf_counter()
+            _plots(stage, plan, cell, scene, geo_sim, pd, paper)
+            timings["plots_s"] = time.perf_counter() - t0
         do_video = scene.output.video if video is None else video
         if do_video:
             t0 = time.perf_counter()

@@ -83,10 +83,14 @@ class LimitsSpec:
 
 @dataclass(frozen=True)
 class OutputSpec:
+    """What a run writes besides the report and the tables: the MP4 (and its frame size in
+    pixels and rate in frames/s) and the plots."""
+
     video: bool
     width: int
     height: int
     fps: int
+    plots: bool = True
 
 
 @dataclass(frozen=True)
@@ -144,7 +148,7 @@ _SCHEMA: dict[str, set[str]] = {
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
                "min_clearance_mm"},
     "sim": {"timestep_s"},
-    "output": {"video", "width", "height", "fps"},
+    "output": {"video", "width", "height", "fps", "plots"},
 }
 
 
@@ -624,6 +628,7 @@ def _load_zhang(r: _Reader, p: Path, name: str, sc: dict[str, Any]) -> Scene:
         width=r.integer("output", out, "width", 960, lo=16, hi=7680),
         height=r.integer("output", out, "height", 540, lo=16, hi=4320),
         fps=r.integer("output", out, "fps", 30, lo=1, hi=240),
+        plots=r.boolean("output", out, "plots", True),
     )
     return Scene(
         name=name, path=p.resolve(), description=r.string("scene", sc, "description", ""),

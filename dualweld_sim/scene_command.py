@@ -73,7 +73,7 @@ def describe(sc) -> dict:
                      "weld_samples": len(prof.t), "weld_time_s": float(prof.t[-1]),
                      "sample_step_s": sc.dt},
             "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
-                       "fps": sc.output.fps},
+                       "fps": sc.output.fps, "plots": sc.output.plots},
         }
     from . import robots
     from .planning.zhang_pass import seam_model
@@ -113,7 +113,7 @@ def describe(sc) -> dict:
                  "travel_yaw_deg": float(np.rad2deg(sc.weld.travel_yaw)),
                  "torch_roll_deg": float(np.rad2deg(sc.weld.torch_roll))},
         "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
-                   "fps": sc.output.fps},
+                   "fps": sc.output.fps, "plots": sc.output.plots},
     }
 
 

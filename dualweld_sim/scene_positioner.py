@@ -35,7 +35,7 @@ _SCHEMA: dict[str, set[str]] = {
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
                "min_clearance_mm"},
     "sim": {"timestep_s"},
-    "output": {"video", "width", "height", "fps"},
+    "output": {"video", "width", "height", "fps", "plots"},
 }
 
 
@@ -226,6 +226,7 @@ def _common(r: _Reader) -> dict:
         width=int(r.number("output", out, "width", 960, lo=16, hi=7680)),
         height=int(r.number("output", out, "height", 540, lo=16, hi=4320)),
         fps=int(r.number("output", out, "fps", 30, lo=1, hi=240)),
+        plots=r.boolean("output", out, "plots", True),
     )
     return dict(
         dt=r.number("clik", cl, "dt_s", 0.01, lo=1e-4, hi=0.1),

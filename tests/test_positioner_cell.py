@@ -12,6 +12,7 @@ import pytest
 
 from dualweld_sim import scene as scene_mod
 from dualweld_sim.checks.geometry import geom_groups, model_categories
+from dualweld_sim.cli import main
 from dualweld_sim.errors import InputError
 from dualweld_sim.kinematics import clik
 from dualweld_sim.planning.positioner_pass import helix_of, plan_helix_pass
@@ -266,3 +267,23 @@ def test_a_pass_beyond_the_positioner_range_fails_with_time_cause_and_partial_ou
     assert (out / "plots" / "positioner_displacement.png").is_file()
     assert "<testsuite" in junit.read_text(encoding="utf-8")
     assert "Traceback" not in proc.stderr
+
+
+def test_no_plots_skips_the_plots_and_nothing_else(tmp_path):
+    """``--no-plots`` (and ``[output] plots = false``) writes no plots/ but the same report
+    verdict, tables and model; a failed plan with plots = false writes its trajectory only."""
+    out = tmp_path / "out"
+    assert main(["run", str(SCENE), "--out", str(out), "--no-video", "--no-plots"]) == 0
+    rep = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert rep["passed"] and not (out / "plots").exists()
+    assert {"trajectory.csv", "sim.csv", "seam.csv", "model.xml", "report.md"} <= \
+        {p.name for p in out.iterdir()}
+    assert "plots_s" not in (out / "report.md").read_text(encoding="utf-8")
+    text = (REPO / "tests" / "scenes" / "fdv8_positioner_beyond_range.toml").read_text(
+        encoding="utf-8")
+    bad = tmp_path / "beyond.toml"
+    bad.write_text(text.replace("[output]\n", "[output]\nplots = false\n"), encoding="utf-8")
+    assert "plots = false" in bad.read_text(encoding="utf-8")
+    out2 = tmp_path / "out2"
+    assert main(["run", str(bad), "--out", str(out2), "--no-video"]) == 1
+    assert (out2 / "trajectory.csv").is_file() and not (out2 / "plots").exists()
