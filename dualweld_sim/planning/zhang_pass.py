@@ -12,6 +12,7 @@ All poses in R1 (world), metres, radians; times in s from the start of the pass.
 """
 from __future__ import annotations
 
+import heapq
 import logging
 from dataclasses import dataclass, field
 from typing import Callable
@@ -179,6 +180,152 @@ class _Builder:
 
 #: every how many samples a candidate branch is probed for clearance
 CLEARANCE_STRIDE = 25
+#: speed ratios of r2's arc-1 start branches within this relative tolerance tie (the wrist-flip
+#: pair theta4 + pi, -theta5, theta6 + pi has the same joint speeds: equal up to rounding)
+RATIO_RTOL = 1e-6
+#: joint-motion lengths (weighted rad) are compared in steps of this, so rounding cannot decide
+LENGTH_QUANTUM = 1e-6
+#: a joint-space move (return between arcs, return home, move to start) is accepted only if its
+#: clearance, probed at every sample, stays at the limit plus this reserve (m)
+MOVE_CLEARANCE_RESERVE = 1e-3
+#: at most this many joint-space moves are probed when choosing r2's branches
+MAX_MOVE_PROBES = 32
+#: rows per clearance call when probing a move (probing stops at the first chunk below)
+MOVE_PROBE_CHUNK = 50
+
+
+def joint_path(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+               dt: float) -> np.ndarray | None:
+    """Samples (K, n) of the shortest quintic rest-to-rest move q0 -> q1 within vmax, amax
+    (both ends included), or None if there is nothing to move."""
+    if np.max(np.abs(q1 - q0)) < 1e-12:
+        return None
+    T = round_up(quintic_duration(q1 - q0, vmax, amax), dt)
+    tt = np.arange(int(round(T / dt)) + 1) * dt
+    return quintic_move(q0, q1, tt, T)
+
+
+@dataclass(frozen=True)
+class TrackOption:
+    """One usable r2 track of a weld arc: joints (n, 6) rad, whether its clearance probe is
+    below the limit, its worst joint speed ratio and its joint-range margin (fraction)."""
+
+    q: np.ndarray
+    blocked: bool
+    ratio: float
+    margin: float
+
+
+def ratio_classes(ratios: list[float], rtol: float = RATIO_RTOL) -> list[int]:
+    """Rank of each ratio after grouping ratios within ``rtol`` of the smallest of a group."""
+    order = np.argsort(ratios, kind="stable")
+    cls = [0] * len(ratios)
+    rank, first = -1, None
+    for i in order:
+        r = ratios[i]
+        if first is None or r > first * (1.0 + rtol) + 1e-15:
+            rank, first = rank + 1, r
+        cls[i] = rank
+    return cls
+
+
+@dataclass(frozen=True)
+class TrackChoice:
+    """r2's chosen option per arc, whether every joint-space move was accepted (True when
+    nothing was probed, as without a clearance probe), and how many moves were probed."""
+
+    index: list[int]
+    moves_clear: bool
+    probed: int
+
+
+def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
+                  home2: np.ndarray | None,
+                  move_ok: Callable[[str, np.ndarray, np.ndarray], bool] | None,
+                  budget: int = MAX_MOVE_PROBES) -> TrackChoice:
+    """r2's track per arc: lexicographically the fewest weld tracks below the clearance, then
+    arc 1's speed ratio (ties within RATIO_RTOL), then the least weighted joint motion of all
+    the joint-space moves (to the start if ``home2`` is given, between the arcs, back home;
+    home is arc 1's start otherwise), then arc 1's larger joint margin; among those, the best
+    combination whose every move ``move_ok(kind, q2_from, q2_to)`` accepts ("start", "between",
+    "home"). A lazy Dijkstra over (arc 1 option, arc, option): a move is probed only when the
+    best partial plan so far ends with it; a refused move is dropped. If no combination passes
+    within ``budget`` probed moves, the best ignoring the moves is returned (moves_clear False).
+    """
+    cls = ratio_classes([o.ratio for o in options[0]])
+    n_arcs = len(options)
+
+    def units(a: np.ndarray, b: np.ndarray) -> int:
+        return round(float(np.sum(weights * np.abs(b - a))) / LENGTH_QUANTUM)
+
+    def search(check: bool) -> tuple[list[int] | None, int]:
+        cache: dict[tuple, bool] = {}
+        probed = 0
+        heap: list = []
+        count = 0
+        for c1, o in enumerate(options[0]):
+            edge = None
+            d = 0
+            if home2 is not None:
+                d = units(home2, o.q[0])
+                edge = ("start", c1) if d else None
+            cost = (int(o.blocked), cls[c1], d, round(-o.margin, 9))
+            heapq.heappush(heap, (cost, count, (c1,), edge))
+            count += 1
+        done: set = set()
+        while heap:
+            cost, _, path, edge = heapq.heappop(heap)
+            node = (path[0], len(path), path[-1])
+            if node in done:
+                continue
+            if check and edge is not None:
+                if edge not in cache:
+                    if probed >= budget:
+                        return None, probed
+                    kind = edge[0]
+                    if kind == "start":
+                        a, b = home2, options[0][edge[1]].q[0]
+                    elif kind == "between":
+                        _, k, o0, o1 = edge
+                        a, b = options[k][o0].q[-1], options[k + 1][o1].q[0]
+                    else:
+                        _, c1, k, o0 = edge
+                        a = options[k][o0].q[-1]
+                        b = home2 if home2 is not None else options[0][c1].q[0]
+                    cache[edge] = bool(move_ok(kind, a, b))
+                    probed += 1
+                if not cache[edge]:
+                    continue
+            done.add(node)
+            if len(path) == n_arcs + 1:  # back home: the best combination
+                return list(path[:-1]), probed
+            k = len(path) - 1
+            last = options[k][path[-1]].q[-1]
+            if k + 1 < n_arcs:
+                for o1, opt in enumerate(options[k + 1]):
+                    d = units(last, opt.q[0])
+                    nxt = (cost[0] + int(opt.blocked), cost[1], cost[2] + d, cost[3])
+                    heapq.heappush(heap, (nxt, count, path + (o1,),
+                                          ("between", k, path[-1], o1) if d else None))
+                    count += 1
+            else:
+                target = home2 if home2 is not None else options[0][path[0]].q[0]
+                d = units(last, target)
+                # the move home depends on arc 1's start only when that start is home
+                key_c1 = path[0] if home2 is None else -1
+                heapq.heappush(heap, ((cost[0], cost[1], cost[2] + d, cost[3]), count,
+                                      path + (-1,), ("home", key_c1, k, path[-1]) if d else None))
+                count += 1
+        return None, probed
+
+    if move_ok is not None:
+        best, probed = search(True)
+        if best is not None:
+            return TrackChoice(best, True, probed)
+    else:
+        probed = 0
+    best, _ = search(False)
+    return TrackChoice(best, move_ok is None, probed)
 
 
 def plan_pass(scene: Scene, arm: Arm,
@@ -187,7 +334,8 @@ def plan_pass(scene: Scene, arm: Arm,
 
     ``clearance(q (K, 12)) -> m`` measures the smallest distance between bodies that must not
     touch; with it, IK branches are chosen collision-free first (Zhang & Ouyang's second
-    selection rule), then by speed and joint-limit margin.
+    selection rule), the joint-space moves between the arcs and home included (probed at every
+    sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin.
     """
     dt = scene.motion.dt
     w = scene.weld
@@ -253,12 +401,34 @@ def plan_pass(scene: Scene, arm: Arm,
     else:
         q1_app = best1[1]
 
-    # --- r2: per arc, every start configuration whose track is continuous; arc 1 takes the
-    # slowest (then farthest from limits), each later arc the one nearest to where the previous
-    # arc ended (the shortest return move)
-    tracks: list[np.ndarray] = []
-    for n_arc, (_, _, targets) in enumerate(arcs):
-        options = []
+    # --- r2: per arc, every start configuration whose track is continuous. The combination
+    # of tracks is chosen as a whole (choose_tracks): weld tracks clear of the limit, arc 1's
+    # slowest (ties within RATIO_RTOL: the wrist-flip pair), then the shortest joint-space
+    # moves between the arcs and back home (Fig. 11's return to start), each probed at every
+    # sample with the torch lifted, then arc 1's farthest from limits
+    home1 = scene.home.get("r1") if scene.home.get("r1") is not None else q1_app[0]
+    home2_given = scene.home.get("r2")
+    vm12 = np.concatenate([vtrans, vtrans])
+    am12 = np.concatenate([amax, amax])
+    lifted = q1_app[0]
+    move_limit = scene.limits.min_clearance + MOVE_CLEARANCE_RESERVE
+
+    def move_ok(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> bool:
+        """Whether the joint-space move of r2 q2a -> q2b (r1 lifted; from or to r1's home at the
+        ends of the pass) keeps move_limit at every sample."""
+        q1a = home1 if kind == "start" else lifted
+        q1b = home1 if kind == "home" else lifted
+        path = joint_path(np.concatenate([q1a, q2a]), np.concatenate([q1b, q2b]), vm12, am12, dt)
+        if path is None:
+            return True
+        for i in range(0, len(path), MOVE_PROBE_CHUNK):
+            if clearance(path[i:i + MOVE_PROBE_CHUNK]) < move_limit:
+                return False
+        return True
+
+    options: list[list[TrackOption]] = []
+    for _, _, targets in arcs:
+        opts = []
         starts = arm.ik(targets[0])
         many = arm.track(targets, starts) if len(starts) else None
         for c in range(len(starts)):
@@ -266,16 +436,18 @@ def plan_pass(scene: Scene, arm: Arm,
             usable, ratio = _track_score(arm, res, dt)
             if usable:
                 blocked = probe(q1_app[-1], res.q) < scene.limits.min_clearance
-                if n_arc == 0:
-                    key = (blocked, ratio, -_margin(arm, res.q))
-                else:
-                    key = (blocked, float(np.sum(arm.weights * np.abs(res.q[0] - tracks[-1][-1]))),
-                           ratio)
-                options.append((key, res.q))
-        if not options:
-            tracks = []
+                opts.append(TrackOption(res.q, bool(blocked), ratio, _margin(arm, res.q)))
+        if not opts:
             break
-        tracks.append(min(options, key=lambda o: o[0])[1])
+        options.append(opts)
+    tracks: list[np.ndarray] = []
+    if len(options) == len(arcs) and best1 is not None:
+        choice = choose_tracks(options, arm.weights, home2_given,
+                               move_ok if clearance is not None else None)
+        tracks = [options[n][i].q for n, i in enumerate(choice.index)]
+        if not choice.moves_clear:
+            notes.append("no choice of part-robot branches keeps the clearance on every "
+                         f"joint-space move ({choice.probed} probed); taking the shortest")
     if not tracks and failure is None:
         # find the first arc and time that fails, starting from the nearest-to-zero solution
         sols = arm.ik(arcs[0][2][0], q_ref=np.zeros(6))
@@ -321,20 +493,14 @@ def plan_pass(scene: Scene, arm: Arm,
                         failure=failure, notes=notes)
 
     tracks2 = tracks
-    home1 = scene.home.get("r1") if scene.home.get("r1") is not None else q1_app[0]
-    home2 = scene.home.get("r2") if scene.home.get("r2") is not None else tracks2[0][0]
+    home2 = home2_given if home2_given is not None else tracks2[0][0]
     start = np.concatenate([home1, home2])
     b = _Builder(dt, start)
 
     def joint_move(name: str, target: np.ndarray) -> None:
-        q0 = b.last
-        if np.max(np.abs(target - q0)) < 1e-12:
-            return
-        vm = np.concatenate([vtrans, vtrans])
-        am = np.concatenate([amax, amax])
-        T = round_up(quintic_duration(target - q0, vm, am), dt)
-        tt = np.arange(int(round(T / dt)) + 1) * dt
-        b.add(name, quintic_move(q0, target, tt, T))
+        path = joint_path(b.last, target, vm12, am12, dt)
+        if path is not None:
+            b.add(name, path)
 
     joint_move("move_to_start", np.concatenate([q1_app[0], tracks2[0][0]]))
     seam_p, seam_t, seam_n, seam_time = [], [], [], []

@@ -1,0 +1,172 @@
+"""r2's branch choice in the two-robot pass: the wrist-flip tie and the joint-space moves.
+
+At 1/16 (and 1/2) of seam 2's weld speed the planner used to take, on a 1.3e-14 difference in
+weld speed ratio between r2's two wrist-flip start branches, the one whose second arc ends a
+full theta6 turn from home; the joint-space return home then swept the pipe 151 mm into r1
+(656 s of a 660 s pass). The branches are now chosen as a whole (``zhang_pass.choose_tracks``):
+speed ratios within RATIO_RTOL tie, and every joint-space move is probed at every sample.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dualweld_sim import pipeline, robots, scene
+from dualweld_sim.checks.geometry import ClearanceProbe
+from dualweld_sim.planning import zhang_pass as zp
+from dualweld_sim.sim.simulate import joint_qpos_index
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"
+
+
+def _cell(path=None):
+    sc = scene.load(path) if path else scene.load()
+    arm = robots.get(sc.robot_model)
+    _, model = pipeline.build_cell_model(sc)
+    return sc, arm, ClearanceProbe(model, joint_qpos_index(model, pipeline.JOINT_NAMES))
+
+
+def _moves(plan):
+    return [s for s in plan.segments if s.name.startswith(("return", "move"))]
+
+
+def _seg(plan, name):
+    return next(s for s in plan.segments if s.name == name)
+
+
+def _every_sample(probe, q):
+    return min(probe(q[i:i + 1]) for i in range(len(q)))
+
+
+@pytest.fixture(scope="module")
+def seam2():
+    sc, arm, probe = _cell()
+    return sc, arm, probe, zp.plan_pass(sc, arm, clearance=probe)
+
+
+def test_seam2_return_moves_keep_the_clearance_at_every_sample(seam2):
+    _, _, probe, plan = seam2
+    assert plan.failure is None
+    clear = {s.name: _every_sample(probe, plan.q[s.i0:s.i1 + 1]) for s in _moves(plan)}
+    # r2 unwinds theta6 by a full turn between the arcs (19.5 mm), none left for the way home
+    assert clear["return_before_arc2"] == pytest.approx(0.0195, abs=5e-4)
+    assert clear["return_home"] == pytest.approx(0.0180, abs=5e-4)
+    s = _seg(plan, "return_before_arc2")
+    dq = plan.q[s.i1, 6:] - plan.q[s.i0, 6:]
+    assert np.rad2deg(np.abs(dq[:5])).max() < 1e-6
+    assert abs(np.rad2deg(dq[5])) == pytest.approx(360.0, abs=1e-6)
+    assert plan.t[-1] == pytest.approx(60.74, abs=0.005)
+    assert not [n for n in plan.notes if "joint-space" in n]
+
+
+@pytest.mark.parametrize("factor", [1 / 16, 1 / 2, 2])
+def test_seam2_at_other_weld_speeds_takes_the_same_branches(seam2, factor):
+    """The welded path is the same at any speed: so are the branches, the joint-space moves and
+    their clearance; only the weld segments' durations scale."""
+    sc, arm, probe, nominal = seam2
+    other = dataclasses.replace(sc, weld=dataclasses.replace(sc.weld, speed=sc.weld.speed * factor))
+    plan = zp.plan_pass(other, arm, clearance=probe)
+    assert plan.failure is None
+    assert [s.name for s in plan.segments] == [s.name for s in nominal.segments]
+    for s, n in zip(plan.segments, nominal.segments):
+        assert np.abs(plan.q[s.i0] - nominal.q[n.i0]).max() < 1e-9, s.name
+        assert np.abs(plan.q[s.i1] - nominal.q[n.i1]).max() < 1e-9, s.name
+        if not s.welding:
+            assert s.t1 - s.t0 == pytest.approx(n.t1 - n.t0, abs=1e-9), s.name
+    for s in _moves(plan):
+        assert _every_sample(probe, plan.q[s.i0:s.i1 + 1]) >= 0.0175
+    # whole pass, every 10th sample: the same 15.7 mm (r2's forearm to the gripper palm)
+    assert probe(plan.q[::10]) == pytest.approx(0.01567, abs=2e-4)
+    dt = sc.motion.dt
+    v = np.abs(np.diff(plan.q, axis=0)) / dt / np.tile(arm.limits.max_speed, 2)
+    a = np.abs(np.diff(plan.q, 2, axis=0)) / dt ** 2 / np.tile(sc.motion.max_accel, 2)
+    assert v.max() == pytest.approx(0.5, abs=1e-5)     # transitions at half of Table 1's speeds
+    assert a.max() < 0.15
+    w = plan.weld_index >= 0
+    v_weld = v[w[1:] & w[:-1]].max()                    # welding: 0.1255 at 16 mm/s
+    assert v_weld == pytest.approx(0.1255 * factor, rel=0.02)
+
+
+def test_wrist_flip_ratios_tie_distinct_ratios_do_not():
+    # seam 2 at 1 mm/s: the two wrist-flip start branches' speed ratios as tracked
+    r = [0.004373831023916032, 0.00437383102390331, 0.0044, 0.004373831023916032]
+    assert zp.ratio_classes(r) == [0, 0, 1, 0]
+    assert zp.ratio_classes([0.1, 0.1 * (1 + 2 * zp.RATIO_RTOL)]) == [0, 1]
+
+
+def _opt(q0, q1, ratio=0.1, margin=0.2, blocked=False):
+    q = np.zeros((2, 6))
+    q[0, 5], q[1, 5] = q0, q1
+    return zp.TrackOption(q, blocked, ratio, margin)
+
+
+def _options():
+    """Two arcs, joint 6 only (rad), home = arc 1's start. Arc 1: A and its tie B (speed
+    ratio 1e-13 higher), C slower (0.2). A -> a2 needs no move between the arcs but 3.5 home;
+    B -> b2 moves 2 between and 2 home; C -> c2 does not move at all."""
+    arc1 = [_opt(0.0, -1.0), _opt(10.0, 9.0, ratio=0.1 * (1 + 1e-13)), _opt(20.0, 20.0, 0.2)]
+    arc2 = [_opt(-1.0, -3.5), _opt(11.0, 12.0), _opt(20.0, 20.0)]
+    return [arc1, arc2]
+
+
+def _short(kind, a, b):
+    """Accept a move of less than 3 rad (a stand-in for the clearance probe)."""
+    return float(np.abs(b - a).max()) < 3.0
+
+
+def test_choose_tracks_prefers_the_tied_branch_whose_moves_keep_the_clearance():
+    w = np.ones(6)
+    free = zp.choose_tracks(_options(), w, None, None)    # no probe: the least motion (3.5)
+    assert free.index == [0, 0] and free.moves_clear and free.probed == 0
+    asked = []
+
+    def short(kind, a, b):
+        asked.append((kind, float(np.abs(b - a).max())))
+        return _short(kind, a, b)
+
+    got = zp.choose_tracks(_options(), w, None, short)
+    assert got.index == [1, 1] and got.moves_clear       # B: 2 + 2 rad, both accepted
+    assert asked == [("between", 2.0), ("home", 3.5), ("home", 2.0)] and got.probed == 3
+    # a weld track below the clearance loses before any move is looked at
+    opts = _options()
+    opts[0][1] = dataclasses.replace(opts[0][1], blocked=True)
+    assert zp.choose_tracks(opts, w, None, short).index == [2, 2]
+    # every move refused: the slower C, which needs none, beats the tie
+    got = zp.choose_tracks(_options(), w, None, lambda kind, a, b: False)
+    assert got.index == [2, 2] and got.moves_clear and got.probed == 6
+    # a given home (11 rad): the move to the start is counted and probed too
+    home = np.zeros(6)
+    home[5] = 11.0
+    asked.clear()
+    got = zp.choose_tracks(_options(), w, home, short)
+    assert got.index == [1, 1] and got.moves_clear       # B: 1 to the start, 2, 1 home
+    assert ("start", 1.0) in asked and ("home", 1.0) in asked
+
+
+def test_choose_tracks_falls_back_to_the_least_motion_when_no_move_is_accepted():
+    w = np.ones(6)
+    opts = [o[:2] for o in _options()]                    # without C
+    got = zp.choose_tracks(opts, w, None, lambda kind, a, b: False)
+    assert got.index == [0, 0] and not got.moves_clear and got.probed == 4  # every move
+    got = zp.choose_tracks(opts, w, None, _short, budget=1)
+    assert got.index == [0, 0] and not got.moves_clear and got.probed == 1
+
+
+def test_a_nudged_seam1_placement_no_longer_returns_through_the_torch():
+    """Seam 1 with the spot 16.82 / 7.53 / 7.54 mm off, travel yaw +2.28 deg, torch roll
+    +0.70 deg: the old choice returned home a full theta6 turn, the torch neck 24 mm into
+    section 1 at 57.4 s. Now the turn is made between the arcs, clear by 24 mm."""
+    sc, arm, probe = _cell(SCENES / "zhang2012_seam1.toml")
+    w = sc.weld
+    nudged = dataclasses.replace(sc, weld=dataclasses.replace(
+        w, spot=w.spot + np.array([16.82, 7.53, 7.54]) * 1e-3,
+        travel_yaw=w.travel_yaw + np.deg2rad(2.28), torch_roll=w.torch_roll + np.deg2rad(0.70)))
+    plan = zp.plan_pass(nudged, arm, clearance=probe)
+    assert plan.failure is None
+    clear = {s.name: _every_sample(probe, plan.q[s.i0:s.i1 + 1]) for s in _moves(plan)}
+    assert clear["return_before_arc2"] == pytest.approx(0.0241, abs=5e-4)
+    assert clear["return_home"] == pytest.approx(0.0183, abs=5e-4)
+    assert probe(plan.q[::4]) >= 0.016
