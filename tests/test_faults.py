@@ -90,11 +90,13 @@ def test_outputs_name_no_paths_and_no_times(two_runs):
             if p.is_file() and p.name != MANIFEST)
 
 
-def _start_and_wait(out: Path, until) -> tuple[subprocess.Popen, Path, Path]:
-    """Start a seam-2 run into out (stdout, stderr to files) and poll until(err_text)."""
+def _start_and_wait(out: Path, until, *scene: str) -> tuple[subprocess.Popen, Path, Path]:
+    """Start a run (default: seam 2) into out (stdout, stderr to files) and poll
+    until(err_text)."""
     so, se = out.parent / "stdout.txt", out.parent / "stderr.txt"
     with open(so, "w") as fo, open(se, "w") as fe:
-        p = subprocess.Popen(_cmd(out), cwd=out.parent, env=_env("3"), stdout=fo, stderr=fe)
+        p = subprocess.Popen(_cmd(out, *scene), cwd=out.parent, env=_env("3"), stdout=fo,
+                             stderr=fe)
     t0 = time.monotonic()
     while not until(se.read_text()):
         assert p.poll() is None, "the run ended before it could be killed"
@@ -121,7 +123,14 @@ def test_sigterm_while_simulating_leaves_previous_outputs(two_runs, tmp_path):
     def planned(err: str) -> bool:  # planning done (stderr says so): now simulating
         return "\nplanned " in "\n" + err
 
-    p, fo, fe = _start_and_wait(out, planned)
+    # seam 2 welded at 1 mm/s: ~5 s of simulation (seam 2 itself simulates in ~0.5 s)
+    text = (SCENES / "zhang2012_seam2.toml").read_text(encoding="utf-8")
+    slow = tmp_path / "slow.toml"
+    slow.write_text(text.replace("speed_mm_s = 16.0", "speed_mm_s = 1.0").replace(
+        '"zhang2012_calibration.csv"', f'"{SCENES / "zhang2012_calibration.csv"}"'),
+        encoding="utf-8")
+    assert "speed_mm_s = 1.0" in slow.read_text(encoding="utf-8")
+    p, fo, fe = _start_and_wait(out, planned, str(slow))
     time.sleep(0.5)
     p.send_signal(signal.SIGTERM)
     so, se = _finish(p, fo, fe)
