@@ -42,26 +42,30 @@ class VideoSettings:
         width, height: frame size in pixels; both must be even (H.264 with yuv420p).
         fps: playback rate of the MP4 (frames/s). Frame ``i`` is shown at ``i / fps`` s.
         camera: name of a camera in the model; ``None`` uses a free camera aimed at ``lookat``.
-        shadows, reflections: MuJoCo render flags. Off by default: about 29 frames/s at 1280x720
-            on a 2-core CPU (Mesa) versus about 7 frames/s with them on.
+        shadows, reflections: MuJoCo render flags. Off by default: at 960x540 on 2 CPU cores
+            (Mesa llvmpipe) the cell renders at ~25 frames/s without them, ~4 with them.
         The default look, 960x540 at 30 frames/s without shadows or reflections, is what fits a
         pass of about a minute into 2 minutes of rendering and encoding on 2 CPU cores (Mesa's
         llvmpipe renders, x264 encodes, on the same cores); 1280x720 measured 11 frames/s
-        there, 180 s for seam 2's 1988 frames. Scenes may ask for more ([output]).
+        there (180 s for the 66 s seam 2 of the time). Scenes may ask for more ([output]).
         bead_radius: radius of the rendered bead capsules (m).
         bead_rgba: bead colour, RGBA in [0, 1].
         lookat: free-camera target point in world coordinates (m); ``None`` -> model centre.
         distance: free-camera distance from ``lookat`` (m); ``None`` -> 1.5 x model extent.
         azimuth, elevation: free-camera angles (deg).
         quality: imageio/ffmpeg quality, 1 (worst) .. 10 (best), mapped to x264 CRF
-            int(51 (1 - quality / 10)): 6 is CRF 20. Against the rendered frames of seam 2 it
-            measured 35.6 dB PSNR at 3.8 kB/frame and 8.6 ms/frame of x264 time, CRF 15 (7)
-            36.7 dB at 8.5 kB and 12.6 ms: the encoder shares the two CPU cores with the
-            renderer, so the finer setting cost frames/s for no visible gain.
-        preset: x264 speed preset ("ultrafast" .. "veryslow").
+            int(51 (1 - quality / 10)): 5.5 is CRF 22.
+        preset: x264 speed preset ("ultrafast" .. "veryslow"). The default pair, superfast at
+            CRF 22, measured on seam 2's rendered frames 36.0 dB PSNR (against the RGB frames)
+            at 6.4 kB/frame and 6.2 ms/frame of x264 time; veryfast at CRF 20 35.6 dB, 3.8 kB,
+            8.6 ms; veryfast at CRF 15 36.7 dB, 8.5 kB, 12.6 ms; ultrafast at CRF 22 36.0 dB,
+            21 kB, 4.4 ms (yuv420p's halved chroma caps the PSNR near 37 dB). The encoder shares
+            the two CPU cores with the renderer: render + encode ran at 0.85x the bare renderer
+            with superfast CRF 22 and 0.815x with veryfast CRF 20.
         encoder_threads: x264 threads; 0 lets x264 choose (1.5 per core). One thread keeps up
-            with a CPU renderer (8.6 ms of a ~45 ms frame here) and leaves llvmpipe the other
-            core: render + encode measured 0.83x of the bare renderer against 0.80x.
+            with a CPU renderer (6.2 ms of a ~45 ms frame here) and leaves llvmpipe the other
+            core: render + encode measured 0.83x of the bare renderer against 0.80x (veryfast
+            at CRF 20, x264's own thread count).
         max_geom: capacity of the scene's geom buffer (model geoms + bead capsules). If the bead
             would not fit, it is decimated (a warning is logged), never truncated to a crash.
         font_scale: overlay text height as a fraction of the frame height.
@@ -79,8 +83,8 @@ class VideoSettings:
     distance: float | None = None
     azimuth: float = 135.0
     elevation: float = -25.0
-    quality: float = 6.0
-    preset: str = "veryfast"
+    quality: float = 5.5
+    preset: str = "superfast"
     encoder_threads: int = 1
     max_geom: int = 10000
     font_scale: float = 1.0 / 36.0
