@@ -25,9 +25,11 @@ ratios above 1. Random search (``--budget`` candidates, fixed ``--seed``: determ
 box, then rounds of Gaussian refinement around the best; ``--verify K`` runs the full pipeline
 (MuJoCo simulation and every check, no video) on the K best passing candidates, as rounded in the
 printed scene lines, and prints the report figures; with ``--jitter N`` a candidate is run only
-if N random neighbours of it also pass the planned checks (the joint-space return moves are not
-collision-avoided, so a placement can sit next to a branch switch that sweeps the part through
-the torch). The best candidates are printed as TOML lines to paste into the scene.
+if N random neighbours of it also pass the planned checks (the planner probes the joint-space
+moves between the arcs and home and picks r2's branches by them, but it does not plan around
+obstacles: where no branch combination clears, a placement can sit next to one whose move sweeps
+the part through the torch). The best candidates are printed as TOML lines to paste into the
+scene.
 """
 from __future__ import annotations
 
