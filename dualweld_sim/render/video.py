@@ -443,8 +443,9 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
 
     Per frame: ``data.qpos = qpos[i]``, ``mj_kinematics`` + ``mj_comPos`` + ``mj_camlight``
     (cameras and lights are placed by ``mj_camlight``; no dynamics are computed), scene
-    update, the bead laid so far (capsules between consecutive laid ``bead_points``, moved
-    with ``bead_site``'s current pose), render, overlay text, encode. The MP4 is written to a
+    update, the bead laid so far (capsules, or lines where it is at most LINE_BELOW_PX
+    pixels across, between the laid ``bead_points`` simplified to BEAD_TOLERANCE_PX, moved with
+    ``bead_site``'s current pose), render, overlay text, encode. The MP4 is written to a
     temporary file next to ``out_path`` and moved onto it with ``os.replace`` only on
     success; on any error (or Ctrl-C) the temporary file is removed and an existing
     ``out_path`` is left untouched.
