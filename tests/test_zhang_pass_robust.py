@@ -170,3 +170,72 @@ def test_a_nudged_seam1_placement_no_longer_returns_through_the_torch():
     assert clear["return_before_arc2"] == pytest.approx(0.0241, abs=5e-4)
     assert clear["return_home"] == pytest.approx(0.0183, abs=5e-4)
     assert probe(plan.q[::4]) >= 0.016
+
+
+def test_choose_tracks_takes_a_move_only_the_alternative_clears_after_the_plain_search():
+    w = np.ones(6)
+    opts = [o[:2] for o in _options()]                    # without C
+    alt_asked = []
+
+    def alt(kind, a, b):
+        alt_asked.append(kind)
+        return True
+
+    # plain moves clear (B): the alternative is never asked, the choice is as without it
+    got = zp.choose_tracks(opts, w, None, _short, alt_ok=alt)
+    assert got.index == [1, 1] and got.moves_clear and not got.alt and not alt_asked
+    # no plain move clears: the least motion whose moves the alternative accepts (A)
+    got = zp.choose_tracks(opts, w, None, lambda kind, a, b: False, alt_ok=alt)
+    assert got.index == [0, 0] and got.moves_clear and got.alt
+    assert alt_asked == ["between", "home"]               # B's move between (2), A's home (3.5)
+    assert got.probed == 4 + 2                             # the plain answers are reused
+    got = zp.choose_tracks(opts, w, None, lambda kind, a, b: False,
+                           alt_ok=lambda kind, a, b: False)
+    assert got.index == [0, 0] and not got.moves_clear and not got.alt
+
+
+def test_a_nudged_seam3_placement_returns_home_with_r1_turned_away():
+    """Seam 3 with the spot (-3.91, 4.82, -2.39) mm off, travel yaw +1.916 deg, torch roll
+    -0.4 deg: every branch combination's return home is a full theta4 turn of r2 that took the
+    pipe's end extension 7.5 mm through r1's forearm (the run failed: collisions). Now r1 turns
+    30 deg about its base while r2 makes that move, then comes back: clear by 16.5 mm."""
+    sc, arm, probe = _cell(SCENES / "zhang2012_seam3.toml")
+    w = sc.weld
+    nudged = dataclasses.replace(sc, weld=dataclasses.replace(
+        w, spot=w.spot + np.array([-3.91, 4.82, -2.39]) * 1e-3,
+        travel_yaw=w.travel_yaw + np.deg2rad(1.916), torch_roll=w.torch_roll + np.deg2rad(-0.4)))
+    plan = zp.plan_pass(nudged, arm, clearance=probe)
+    assert plan.failure is None
+    assert not [n for n in plan.notes if "no choice" in n]
+    assert [n for n in plan.notes if "out of the way" in n]
+    names = [s.name for s in plan.segments]
+    assert names[-3:] == ["r1_retreat_home", "return_home", "r1_return_home"]
+    assert "r1_retreat_before_arc2" not in names
+    limit = sc.limits.min_clearance + zp.MOVE_CLEARANCE_RESERVE
+    dt = sc.motion.dt
+    for s in plan.segments:
+        if s.name.startswith(("return", "move", "r1_")):
+            q = plan.q[s.i0:s.i1 + 1]
+            assert _every_sample(probe, q) > limit, s.name
+    assert _every_sample(probe, plan.q[_seg(plan, "return_home").i0:]) == \
+        pytest.approx(0.01649, abs=2e-4)
+    assert probe(plan.q[::4]) == pytest.approx(0.01567, abs=2e-4)
+    for n, turn in (("r1_retreat_home", 30.0), ("r1_return_home", -30.0)):
+        s = _seg(plan, n)
+        dq = np.rad2deg(plan.q[s.i1] - plan.q[s.i0])
+        assert dq[0] == pytest.approx(turn, abs=1e-9)       # r1's base joint only
+        assert np.abs(dq[1:]).max() < 1e-9                   # r2 holds still
+        assert s.t1 - s.t0 == pytest.approx(1.25, abs=1e-9)
+        q = plan.q[s.i0:s.i1 + 1]
+        v = np.diff(q, axis=0) / dt
+        a = np.diff(q, 2, axis=0) / dt ** 2
+        assert np.abs(v[[0, -1]]).max() < 3e-4               # at rest at both ends (rad/s)
+        # one sample in, as any quintic: 0.156 rad/s^2 against a peak of 1.93
+        assert np.abs(a[[0, -1]]).max() < 0.1 * np.abs(a).max()
+    s = _seg(plan, "return_home")
+    dq = np.rad2deg(plan.q[s.i1] - plan.q[s.i0])
+    assert np.abs(dq[:6]).max() < 1e-9 and abs(dq[9]) == pytest.approx(360.0, abs=1e-6)
+    assert plan.t[-1] == pytest.approx(68.77, abs=0.005)
+    v = np.abs(np.diff(plan.q, axis=0)) / dt / np.tile(arm.limits.max_speed, 2)
+    a = np.abs(np.diff(plan.q, 2, axis=0)) / dt ** 2 / np.tile(sc.motion.max_accel, 2)
+    assert v.max() == pytest.approx(0.5, abs=1e-4) and a.max() < 0.65

@@ -7,6 +7,8 @@ Sequence (every segment starts and ends at rest, so the whole pass is C2 in ever
     retract   r1 lifts the torch along its axis
     return    r2 turns the part back to the untwisted start (Fig. 11's return to start)
     ...       approach / weld / retract for the next arc, then r2 returns home
+    r1_retreat / r1_return  only where r2's move clears no other way: r1 moves out of the way
+              (home, a base turn, a further lift) before r2's move and back after it
 
 All poses in R1 (world), metres, radians; times in s from the start of the pass.
 """
@@ -192,6 +194,11 @@ MOVE_CLEARANCE_RESERVE = 1e-3
 MAX_MOVE_PROBES = 32
 #: rows per clearance call when probing a move (probing stops at the first chunk below)
 MOVE_PROBE_CHUNK = 50
+#: while r2 makes a move that does not clear with r1 lifted, r1 may wait at its home, else its
+#: lifted pose turned this much (deg) about its base axis (joint 1, within its range), else
+#: the torch lifted this much (m) further along its axis or straight up (tried in this order)
+RETREAT_TURNS_DEG = (30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+RETREAT_EXTRA = (0.15, 0.3)
 
 
 def joint_path(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
@@ -232,17 +239,21 @@ def ratio_classes(ratios: list[float], rtol: float = RATIO_RTOL) -> list[int]:
 @dataclass(frozen=True)
 class TrackChoice:
     """r2's chosen option per arc, whether every joint-space move was accepted (True when
-    nothing was probed, as without a clearance probe), and how many moves were probed."""
+    nothing was probed, as without a clearance probe), how many moves were probed, and whether
+    the choice needed ``alt_ok`` (a move made with r1 out of the way) for some move."""
 
     index: list[int]
     moves_clear: bool
     probed: int
+    alt: bool = False
 
 
 def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
                   home2: np.ndarray | None,
                   move_ok: Callable[[str, np.ndarray, np.ndarray], bool] | None,
-                  budget: int = MAX_MOVE_PROBES) -> TrackChoice:
+                  budget: int = MAX_MOVE_PROBES,
+                  alt_ok: Callable[[str, np.ndarray, np.ndarray], bool] | None = None
+                  ) -> TrackChoice:
     """r2's track per arc: lexicographically the fewest weld tracks below the clearance, then
     arc 1's speed ratio (ties within RATIO_RTOL), then the least weighted joint motion of all
     the joint-space moves (to the start if ``home2`` is given, between the arcs, back home;
@@ -250,7 +261,11 @@ def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
     combination whose every move ``move_ok(kind, q2_from, q2_to)`` accepts ("start", "between",
     "home"). A lazy Dijkstra over (arc 1 option, arc, option): a move is probed only when the
     best partial plan so far ends with it; a refused move is dropped. If no combination passes
-    within ``budget`` probed moves, the best ignoring the moves is returned (moves_clear False).
+    within ``budget`` probed moves and ``alt_ok`` is given, the search is repeated accepting a
+    move that ``move_ok`` or else ``alt_ok`` (the same move made another way, e.g. with r1 out of
+    the way) accepts (``alt`` True; ``budget`` more probes; ``move_ok``'s answers are reused), so
+    a combination whose plain moves all clear is always taken as without ``alt_ok``. If still
+    none passes, the best ignoring the moves is returned (moves_clear False).
     """
     cls = ratio_classes([o.ratio for o in options[0]])
     n_arcs = len(options)
@@ -258,7 +273,9 @@ def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
     def units(a: np.ndarray, b: np.ndarray) -> int:
         return round(float(np.sum(weights * np.abs(b - a))) / LENGTH_QUANTUM)
 
-    def search(check: bool) -> tuple[list[int] | None, int]:
+    plain: dict[tuple, bool] = {}
+
+    def search(check: bool, alt: bool = False) -> tuple[list[int] | None, int]:
         cache: dict[tuple, bool] = {}
         probed = 0
         heap: list = []
@@ -292,8 +309,13 @@ def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
                         _, c1, k, o0 = edge
                         a = options[k][o0].q[-1]
                         b = home2 if home2 is not None else options[0][c1].q[0]
-                    cache[edge] = bool(move_ok(kind, a, b))
-                    probed += 1
+                    if edge not in plain:
+                        plain[edge] = bool(move_ok(kind, a, b))
+                        probed += 1
+                    cache[edge] = plain[edge]
+                    if alt and not cache[edge]:
+                        cache[edge] = bool(alt_ok(kind, a, b))
+                        probed += 1
                 if not cache[edge]:
                     continue
             done.add(node)
@@ -322,6 +344,11 @@ def choose_tracks(options: list[list[TrackOption]], weights: np.ndarray,
         best, probed = search(True)
         if best is not None:
             return TrackChoice(best, True, probed)
+        if alt_ok is not None:
+            best, more = search(True, alt=True)
+            probed += more
+            if best is not None:
+                return TrackChoice(best, True, probed, alt=True)
     else:
         probed = 0
     best, _ = search(False)
@@ -335,7 +362,9 @@ def plan_pass(scene: Scene, arm: Arm,
     ``clearance(q (K, 12)) -> m`` measures the smallest distance between bodies that must not
     touch; with it, IK branches are chosen collision-free first (Zhang & Ouyang's second
     selection rule), the joint-space moves between the arcs and home included (probed at every
-    sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin.
+    sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin. Only if no
+    combination's moves all clear with r1 lifted, a move may be made with r1 out of the way
+    (``r1_retreat_<tag>``, the move, ``r1_return_<tag>``; see ``RETREAT_TURNS_DEG``).
     """
     dt = scene.motion.dt
     w = scene.weld
@@ -413,18 +442,73 @@ def plan_pass(scene: Scene, arm: Arm,
     lifted = q1_app[0]
     move_limit = scene.limits.min_clearance + MOVE_CLEARANCE_RESERVE
 
-    def move_ok(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> bool:
-        """Whether the joint-space move of r2 q2a -> q2b (r1 lifted; from or to r1's home at the
-        ends of the pass) keeps move_limit at every sample."""
-        q1a = home1 if kind == "start" else lifted
-        q1b = home1 if kind == "home" else lifted
-        path = joint_path(np.concatenate([q1a, q2a]), np.concatenate([q1b, q2b]), vm12, am12, dt)
+    def path_ok(qa: np.ndarray, qb: np.ndarray) -> bool:
+        """Whether the quintic joint move qa -> qb (12,) keeps move_limit at every sample."""
+        path = joint_path(qa, qb, vm12, am12, dt)
         if path is None:
             return True
         for i in range(0, len(path), MOVE_PROBE_CHUNK):
             if clearance(path[i:i + MOVE_PROBE_CHUNK]) < move_limit:
                 return False
         return True
+
+    def r1_ends(kind: str) -> tuple[np.ndarray, np.ndarray]:
+        return (home1 if kind == "start" else lifted), (home1 if kind == "home" else lifted)
+
+    def move_key(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> tuple:
+        return kind, np.asarray(q2a, float).tobytes(), np.asarray(q2b, float).tobytes()
+
+    plain_ok: dict[tuple, bool] = {}
+    retreats: dict[tuple, np.ndarray] = {}
+
+    def move_ok(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> bool:
+        """Whether the joint-space move of r2 q2a -> q2b (r1 lifted; from or to r1's home at the
+        ends of the pass) keeps move_limit at every sample."""
+        q1a, q1b = r1_ends(kind)
+        ok = path_ok(np.concatenate([q1a, q2a]), np.concatenate([q1b, q2b]))
+        plain_ok[move_key(kind, q2a, q2b)] = ok
+        return ok
+
+    retreat_poses: list[np.ndarray] | None = None
+
+    def r1_retreat_poses() -> list[np.ndarray]:
+        """Where r1 may wait while r2 moves: its home, then the lifted pose turned about r1's
+        base axis, then the torch lifted further along its axis and straight up (world z) from
+        the lifted pose (the IK solution nearest lifted); no two alike."""
+        nonlocal retreat_poses
+        if retreat_poses is None:
+            poses = [np.asarray(home1, float)]
+            lo, hi = arm.limits.lower[0], arm.limits.upper[0]
+            for turn in RETREAT_TURNS_DEG:
+                R = np.array(lifted, float)
+                R[0] += np.deg2rad(turn)
+                if lo <= R[0] <= hi:
+                    poses.append(R)
+            for extra in RETREAT_EXTRA:
+                T_axis = T_R1_T1 @ tf.make(p=np.array([0.0, 0.0, -(w.lift + extra)]))
+                T_up = tf.make(p=np.array([0.0, 0.0, extra])) @ T_R1_T1 @ \
+                    tf.make(p=np.array([0.0, 0.0, -w.lift]))
+                for T in (T_axis, T_up):
+                    sols = arm.ik(T @ tf.inv(scene.T_E1_T1), q_ref=lifted)
+                    if len(sols) and not any(np.allclose(sols[0], P) for P in poses):
+                        poses.append(sols[0])
+            retreat_poses = poses
+        return retreat_poses
+
+    def retreat_ok(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> bool:
+        """Whether r2's move q2a -> q2b keeps move_limit at every sample with r1 out of the
+        way: r1 moves from its pose at the move's start to a retreat pose (r2 still), r2 moves,
+        r1 moves on to its pose at the move's end (r2 still); each a quintic joint move."""
+        q1a, q1b = r1_ends(kind)
+        for R in r1_retreat_poses():
+            if np.allclose(R, q1a) and np.allclose(R, q1b):
+                continue  # r1 would not move: that is the plain move
+            if path_ok(np.concatenate([R, q2a]), np.concatenate([R, q2b])) and \
+                    path_ok(np.concatenate([q1a, q2a]), np.concatenate([R, q2a])) and \
+                    path_ok(np.concatenate([R, q2b]), np.concatenate([q1b, q2b])):
+                retreats[move_key(kind, q2a, q2b)] = R
+                return True
+        return False
 
     options: list[list[TrackOption]] = []
     for _, _, targets in arcs:
@@ -443,8 +527,12 @@ def plan_pass(scene: Scene, arm: Arm,
     tracks: list[np.ndarray] = []
     if len(options) == len(arcs) and best1 is not None:
         choice = choose_tracks(options, arm.weights, home2_given,
-                               move_ok if clearance is not None else None)
+                               move_ok if clearance is not None else None,
+                               alt_ok=retreat_ok if clearance is not None else None)
         tracks = [options[n][i].q for n, i in enumerate(choice.index)]
+        if choice.alt:
+            notes.append("some joint-space move of the part robot keeps the clearance only with "
+                         "the torch robot out of the way (r1_retreat_* / r1_return_* segments)")
         if not choice.moves_clear:
             notes.append("no choice of part-robot branches keeps the clearance on every "
                          f"joint-space move ({choice.probed} probed); taking the shortest")
@@ -502,11 +590,28 @@ def plan_pass(scene: Scene, arm: Arm,
         if path is not None:
             b.add(name, path)
 
-    joint_move("move_to_start", np.concatenate([q1_app[0], tracks2[0][0]]))
+    def r2_move(name: str, tag: str, kind: str, q1b: np.ndarray, q2b: np.ndarray) -> None:
+        """r2's joint-space move to q2b, r1 ending at q1b: together (plain), or, where only that
+        clears (choose_tracks' alt), r1 to its retreat pose, r2's move, r1 on to q1b."""
+        q2a = b.last[6:].copy()
+        key = move_key(kind, q2a, q2b)
+        R = retreats.get(key) if choice.alt and not plain_ok.get(key, True) else None
+        if R is None:
+            joint_move(name, np.concatenate([q1b, q2b]))
+            return
+        joint_move(f"r1_retreat_{tag}", np.concatenate([R, q2a]))
+        joint_move(name, np.concatenate([R, q2b]))
+        joint_move(f"r1_return_{tag}", np.concatenate([q1b, q2b]))
+
+    if home2_given is not None:
+        r2_move("move_to_start", "start", "start", q1_app[0], tracks2[0][0])
+    else:
+        joint_move("move_to_start", np.concatenate([q1_app[0], tracks2[0][0]]))
     seam_p, seam_t, seam_n, seam_time = [], [], [], []
     offset = 0
     for (k, frames, _), q2 in zip(arcs, tracks2):
-        joint_move(f"return_before_arc{k}", np.concatenate([q1_app[0], q2[0]]))
+        if k != arcs[0][0]:
+            r2_move(f"return_before_arc{k}", f"before_arc{k}", "between", q1_app[0], q2[0])
         b.add(f"approach_arc{k}", np.hstack([q1_app, np.tile(q2[0], (len(q1_app), 1))]))
         widx = offset + np.arange(len(q2))
         i_start = b.n - 1
@@ -518,7 +623,7 @@ def plan_pass(scene: Scene, arm: Arm,
         seam_time.append((i_start + np.arange(len(q2))) * dt)
         offset += len(q2)
         b.add(f"retract_arc{k}", np.hstack([q1_app[::-1], np.tile(q2[-1], (len(q1_app), 1))]))
-    joint_move("return_home", np.concatenate([home1, home2]))
+    r2_move("return_home", "home", "home", home1, home2)
     t, q, widx = b.arrays()
     return PassPlan(t=t, q=q, segments=b.segments, weld_index=widx,
                     seam_p=np.concatenate(seam_p), seam_t=np.concatenate(seam_t),
