@@ -60,6 +60,9 @@ def test_seam2_return_moves_keep_the_clearance_at_every_sample(seam2):
     assert abs(np.rad2deg(dq[5])) == pytest.approx(360.0, abs=1e-6)
     assert plan.t[-1] == pytest.approx(60.74, abs=0.005)
     assert not [n for n in plan.notes if "joint-space" in n]
+    # r1's branch clears r2 at arc 1's start in one of r2's configurations there: no note
+    # (it used to be probed against r2's first IK solution only and always noted a miss)
+    assert plan.notes == []
 
 
 @pytest.mark.parametrize("factor", [1 / 16, 1 / 2, 2])

@@ -404,8 +404,10 @@ def plan_pass(scene: Scene, arm: Arm,
         rows = np.hstack([np.broadcast_to(q1, (K, 6)), np.broadcast_to(q2, (K, 6))])
         return clearance(rows[::CLEARANCE_STRIDE] if K > CLEARANCE_STRIDE else rows)
 
+    # r1's branch must clear r2 at arc 1's start in one of r2's configurations there (which one
+    # r2 takes is chosen below, against r1's choice)
     r2_first = arm.ik(arcs[0][2][0])
-    q2_guess = r2_first[0] if len(r2_first) else np.zeros(6)
+    q2_guesses = list(r2_first) if len(r2_first) else [np.zeros(6)]
     best1 = None
     starts1 = arm.ik(T_weld1)
     many1 = arm.track(T_app[::-1], starts1) if len(starts1) else None  # weld pose -> lifted
@@ -413,7 +415,7 @@ def plan_pass(scene: Scene, arm: Arm,
         res = many1.row(c)
         usable, _ = _track_score(arm, res, dt)
         if usable:
-            clear = probe(res.q, q2_guess) >= scene.limits.min_clearance
+            clear = any(probe(res.q, q2) >= scene.limits.min_clearance for q2 in q2_guesses)
             score = (clear, _margin(arm, res.q))
             if best1 is None or score > best1[0]:
                 best1 = (score, res.q[::-1])
