@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -279,6 +280,9 @@ def test_no_plots_skips_the_plots_and_nothing_else(tmp_path):
     assert {"trajectory.csv", "sim.csv", "seam.csv", "model.xml", "report.md"} <= \
         {p.name for p in out.iterdir()}
     assert "plots_s" not in (out / "report.md").read_text(encoding="utf-8")
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert {p.stat().st_mode & 0o777 for p in out.iterdir()} == {0o666 & ~umask}
     text = (REPO / "tests" / "scenes" / "fdv8_positioner_beyond_range.toml").read_text(
         encoding="utf-8")
     bad = tmp_path / "beyond.toml"

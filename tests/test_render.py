@@ -57,6 +57,14 @@ def _traj(model, n=F):
     return t, q
 
 
+def _umask() -> int:
+    from dualweld_sim.report.atomic import _UMASK
+
+    assert _UMASK == int(next(line.split()[1] for line in open("/proc/self/status")
+                              if line.startswith("Umask:")), 8)
+    return _UMASK
+
+
 def _seam(k=40):
     s = np.linspace(-0.1, 0.1, k)
     return np.stack([s, 0.05 * np.sin(20 * s), np.zeros(k)], axis=1)
@@ -89,6 +97,9 @@ def test_render_pass_writes_mp4(model, tmp_path):
     assert len(stills) == 3 and all(p.is_file() and p.stat().st_size > 0 for p in stills)
     assert imageio.imread(stills[0]).shape == (H, W, 3)
     assert stills[2].name.endswith(f"f{F - 1:05d}.png")  # clamped to the last frame
+    # readable like any file the user creates (mkstemp's 0600 would hide them from others)
+    mode = 0o666 & ~_umask()
+    assert all(p.stat().st_mode & 0o777 == mode for p in (out, *stills))
 
 
 def test_bead_and_overlay_change_pixels(model, tmp_path):
@@ -294,6 +305,7 @@ def test_plots_write_pngs(tmp_path):
                      "error (m)", "path error", logy=True, limit=2e-4)
     for p in [*paths, p2, p3]:
         assert p.is_file() and p.stat().st_size > 1000
+        assert p.stat().st_mode & 0o777 == 0o666 & ~_umask()
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(x.name for x in tmp_path.iterdir()) == sorted(
         [p.name for p in paths] + ["paths.png", "err.png"])

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.transforms import blended_transform_factory
 
 from ..errors import InputError
+from ..report.atomic import replace_new_file
 
 logger = logging.getLogger(__name__)
 
@@ -39,7 +40,7 @@ def _save(fig: Figure, out_path: pathlib.Path, dpi: int = 110) -> pathlib.Path:
     os.close(fd)
     try:
         fig.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, out_path)
+        replace_new_file(tmp, out_path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)

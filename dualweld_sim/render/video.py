@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
+from ..report.atomic import replace_new_file
 
 logger = logging.getLogger(__name__)
 
@@ -597,7 +598,7 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
                 progress(i + 1, nframes)
         writer.close()
         writer = None
-        os.replace(tmp, out_path)
+        replace_new_file(tmp, out_path)
     except BaseException:
         if writer is not None:
             with contextlib.suppress(Exception):
@@ -719,7 +720,7 @@ def extract_frames(mp4_path: pathlib.Path | str, times_s: Sequence[float] | np.n
         os.close(fd)
         try:
             iio.imwrite(tmp_name, im, extension=".png")
-            os.replace(tmp_name, p)
+            replace_new_file(tmp_name, p)
         except BaseException:
             with contextlib.suppress(OSError):
                 os.unlink(tmp_name)

@@ -38,6 +38,24 @@ _critical_depth = 0
 _pending: list[int] = []
 
 
+def _read_umask() -> int:
+    mask = os.umask(0o022)  # the only way to read it; at import, before any thread runs
+    os.umask(mask)
+    return mask
+
+
+#: the process's umask, read once
+_UMASK = _read_umask()
+
+
+def replace_new_file(tmp: str | Path, dst: str | Path) -> None:
+    """``os.replace(tmp, dst)`` with the permissions a plainly created file gets (0666 less the
+    umask): ``tempfile.mkstemp`` creates 0600 files, and an MP4 or a plot moved into place as
+    such could not be read by a CI artifact collector or a colleague."""
+    os.chmod(tmp, 0o666 & ~_UMASK)
+    os.replace(tmp, dst)
+
+
 def _raise_for(signum: int) -> None:
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
@@ -193,7 +211,7 @@ def write_text_atomic(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
-        os.replace(tmp, path)
+        replace_new_file(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
