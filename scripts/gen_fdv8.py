@@ -40,11 +40,11 @@ from gen_models import (  # noqa: E402
     cyl,
     fmt,
     geom_xml,
+    link_geoms_xml,
     link_inertial,
     pose_attrs,
     rot_x,
     rot_z,
-    visual_prims,
 )
 
 from dualweld_sim.robots import fdv8  # noqa: E402
@@ -231,9 +231,8 @@ def arm_xml() -> str:
         add(f'{inner}<joint name="joint{i}" class="{_joint_class(i)}" '
             f'range="{fmt(lo)} {fmt(hi)}"/>  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->')
         # visual twins: box faces flush with a cylinder cap pulled back (gen_models.VISUAL_INSET)
-        for p, v in zip(prims[i - 1], visual_prims(prims[i - 1])):
-            add(geom_xml(v, "visual", inner))
-            add(geom_xml(p, "collision", inner))
+        for line in link_geoms_xml(prims[i - 1], inner):
+            add(line)
         indent = inner
     T_tip = torch_tip_pose(rows)
     visual, collision = torch_prims(T_tip)

@@ -186,6 +186,14 @@ def visual_prims(prims: list[Prim]) -> list[Prim]:
     return out
 
 
+def link_geoms_xml(prims: list[Prim], indent: str) -> list[str]:
+    """One link's geoms: each collision primitive after its visual twin (visual_prims)."""
+    out = []
+    for p, v in zip(prims, visual_prims(prims)):
+        out += [geom_xml(v, "visual", indent), geom_xml(p, "collision", indent)]
+    return out
+
+
 def fmt(x: float) -> str:
     """Shortest round-trip decimal for x, '0' for |x| < 1e-15, no trailing '.0'."""
     x = float(x)
@@ -379,9 +387,8 @@ def arm_xml(arm: Arm, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
         lo, hi = ranges[i - 1]
         add(f'{inner}<joint name="joint{i}" class="{joint_class(i)}" range="{fmt(lo)} {fmt(hi)}"/>'
             f"  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->")
-        for p, v in zip(prims, visual_prims(prims)):
-            add(geom_xml(v, "visual", inner))
-            add(geom_xml(p, "collision", inner))
+        for line in link_geoms_xml(prims, inner):
+            add(line)
         if i == len(frames):
             add(f'{inner}<site name="flange" {pose_attrs(arm.chain.T_flange)}/>')
         indent = inner
