@@ -40,6 +40,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from dualweld_sim import robots  # noqa: E402
+from dualweld_sim.cells.zhang2012.cell import JOINT_NAMES  # noqa: E402
 
 N_POSES = 10_000
 
@@ -360,7 +361,7 @@ def bench_seam2(quick: bool) -> dict:
     # the same model, plan and simulation, timed alone against bare MuJoCo loops
     arm = robots.get(sc.robot_model)
     _, model = pipeline.build_cell_model(sc)
-    qidx = simmod.joint_qpos_index(model, pipeline.JOINT_NAMES)
+    qidx = simmod.joint_qpos_index(model, JOINT_NAMES)
     plan = plan_pass(sc, arm, clearance=ClearanceProbe(model, qidx))
     groups = geom_groups(model)
 
@@ -370,7 +371,7 @@ def bench_seam2(quick: bool) -> dict:
     box: dict = {}
 
     def ours():
-        box["sim"] = simmod.simulate(model, pipeline.JOINT_NAMES, plan.t, plan.q,
+        box["sim"] = simmod.simulate(model, JOINT_NAMES, plan.t, plan.q,
                                      collision_filter=filt)
 
     ours()
@@ -379,11 +380,11 @@ def bench_seam2(quick: bool) -> dict:
     out["sim_steps"] = n
     out["seam2_sim_time_per_wall_time"] = float(plan.t[-1] - plan.t[0]) / out["seam2_run_s"]
     # what simulate() applies at every step, for baselines with the same motion
-    aidx = simmod.actuator_index(model, pipeline.JOINT_NAMES)
+    aidx = simmod.actuator_index(model, JOINT_NAMES)
     d = mujoco.MjData(model)
     d.qpos[qidx] = plan.q[0]
     d.ctrl[aidx] = plan.q[0]
-    u = simmod.servo_inputs(model, pipeline.JOINT_NAMES, plan.t, plan.q, ctrl0=d.ctrl.copy())
+    u = simmod.servo_inputs(model, JOINT_NAMES, plan.t, plan.q, ctrl0=d.ctrl.copy())
     C, F = u.ctrl, u.qfrc
     stepping = simmod.stepping_model(model)
 
@@ -474,7 +475,7 @@ def bench_render(quick: bool, frames: int = 90) -> dict:
     from dualweld_sim.planning.zhang_pass import plan_pass
     from dualweld_sim.sim.simulate import joint_qpos_index
 
-    qidx = joint_qpos_index(model, pipeline.JOINT_NAMES)
+    qidx = joint_qpos_index(model, JOINT_NAMES)
     plan = plan_pass(sc, robots.get(sc.robot_model), clearance=ClearanceProbe(model, qidx))
     rows = np.linspace(400, 2200, frames).astype(int)
     qpos = np.zeros((frames, model.nq))

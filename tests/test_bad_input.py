@@ -139,7 +139,7 @@ SCENE_CASES: list[Case] = [
     Case("home_beyond_joint_limit", sub("floor_z_mm", "r1_home_deg = [0, 75, 0, 0, 0, 0]\nfloor_z_mm"),
          ("r1_home_deg: joint 2 = 75 deg is outside its range [-120, 70] deg",), "r1_home_deg"),
     Case("unknown_robot", sub('model = "zhang2012_arm"', 'model = "kuka_kr16"'),
-         ('unknown robot model "kuka_kr16"', f"(available: {', '.join(robots.names())})"),
+         ('unknown robot model "kuka_kr16"', f"(available: {', '.join(robots.names(cell='zhang2012'))})"),
          "model"),
     Case("misspelt_robot", sub('model = "zhang2012_arm"', 'model = "zhang2012arm"'),
          ('did you mean "zhang2012_arm"?',), "model"),
@@ -148,7 +148,7 @@ SCENE_CASES: list[Case] = [
     Case("unknown_workpiece", sub('type = "bent_pipe"', 'type = "tee"'),
          ('unknown workpiece type "tee"', "available: bent_pipe"), 'type = "tee"'),
     Case("unknown_cell", sub('cell = "zhang2012"', 'cell = "zhang2013"'),
-         ("unknown cell 'zhang2013'", "available cells: zhang2012, my2019_positioner"), "cell"),
+         ('unknown cell "zhang2013"', 'did you mean "zhang2012"', "my2019_positioner"), "cell"),
     Case("name_with_control_char", sub('name = "zhang2012_seam2"', 'name = "seam\\u0007two"'),
          ("without control characters",), "name ="),
     Case("missing_key", sub("spot_mm = [1000.0, 600.0, 300.0]\n", ""),
@@ -351,7 +351,7 @@ def _csv_case(id_: str, text: str | bytes, expect: tuple[str, ...], *args: str) 
 
 CALIBRATE_CASES: list[Case] = [
     _csv_case("unknown_robot1", CAL_TEXT, ("--robot1: unknown robot 'kuka_kr16'; available "
-                                           f"robots: {', '.join(robots.names())}",),
+                                           f"robots: {', '.join(robots.names(cell='zhang2012'))}",),
               "--robot1", "kuka_kr16"),
     _csv_case("tool_far_away", CAL_TEXT, ("--tool1-mm: a tool tip more than 10000 mm",),
               "--tool1-mm=1e6,0,303"),

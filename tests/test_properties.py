@@ -19,11 +19,15 @@ import tomllib
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from dualweld_sim import robots, scene
+from dualweld_sim import cells, robots, scene
+from dualweld_sim.cells.zhang2012.scene import ZhangScene
 from dualweld_sim.calibration import calibrate, calibrate_joints, load_touch_points
 from dualweld_sim.calibration.methods import transform
 from dualweld_sim.errors import InputError
 from dualweld_sim.kinematics.branches import LIMIT_TOL
+
+#: every table's keys of a two-robot scene (envelope and cell tables)
+SCHEMA = scene.schema(cells.get("zhang2012"))
 
 N = 500
 
@@ -154,15 +158,15 @@ def mutated_scenes(draw) -> tuple[str, str, str]:
         data[table][key] = draw(_numeric_like(BASE[table][key]))
         target = key
     elif kind == "rename_key":
-        new = draw(keys.filter(lambda k: k not in scene._SCHEMA[table]))
+        new = draw(keys.filter(lambda k: k not in SCHEMA[table]))
         data[table][new] = data[table].pop(key)
         target = new
     elif kind == "new_key":
-        new = draw(keys.filter(lambda k: k not in scene._SCHEMA[table]))
+        new = draw(keys.filter(lambda k: k not in SCHEMA[table]))
         data[table][new] = draw(values)
         target = new
     else:
-        new = draw(keys.filter(lambda k: k not in scene._SCHEMA[""]))
+        new = draw(keys.filter(lambda k: k not in SCHEMA[""]))
         data[new] = draw(values)
         target = new
     # the positioner cell is another module's business: keep these scenes in the zhang cell
@@ -178,7 +182,7 @@ def _check_refusal(exc: InputError, name: str) -> str:
     return msg
 
 
-def _check_scene(sc: scene.Scene) -> None:
+def _check_scene(sc: ZhangScene) -> None:
     """A scene that loads is usable: finite SI values within the documented ranges."""
     assert 1e-4 <= sc.weld.speed <= 0.5 and sc.motion.dt > 0 and sc.timestep > 0
     assert np.all(np.isfinite(sc.T_R1_R2)) and np.all(np.isfinite(sc.weld.spot))

@@ -47,6 +47,6 @@ def test_a_bad_scene_is_refused_by_check(tmp_path, capsys):
     shutil.copy(REPO / "scenes" / "zhang2012_calibration.csv", tmp_path)
     bad = tmp_path / "bad.toml"
     bad.write_text((REPO / "scenes" / "zhang2012_seam2.toml").read_text()
-                   .replace("speed_mm_s", "sped_mm_s"))
+                   .replace("\nspeed_mm_s", "\nsped_mm_s"))
     assert main(["scene", "check", str(bad)]) == 2
     assert 'did you mean "speed_mm_s"' in capsys.readouterr().err

@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from dualweld_sim import pipeline, pipeline_positioner
+from dualweld_sim import pipeline
 from dualweld_sim import scene as scene_mod
 
 REPO = Path(__file__).resolve().parents[1]
@@ -186,6 +186,6 @@ def test_urdf_arms_as_loaded_have_no_coincident_visual_surfaces(rel):
 def test_cells_have_no_coincident_visual_surfaces(name):
     """The cells add tools, the gripper, workpieces and pedestals fitted to the floor."""
     sc = scene_mod.load(REPO / "scenes" / f"{name}.toml")
-    build = pipeline_positioner.build_cell_model if "fdv8" in name else pipeline.build_cell_model
+    build = pipeline.build_cell_model
     _spec, model = build(sc)
     assert coincident_surfaces(model) == []

@@ -17,6 +17,7 @@ import pytest
 from dualweld_sim import pipeline, robots, scene
 from dualweld_sim.checks.geometry import ClearanceProbe
 from dualweld_sim.planning import zhang_pass as zp
+from dualweld_sim.cells.zhang2012.cell import JOINT_NAMES
 from dualweld_sim.sim.simulate import joint_qpos_index
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
@@ -26,7 +27,7 @@ def _cell(path=None):
     sc = scene.load(path) if path else scene.load()
     arm = robots.get(sc.robot_model)
     _, model = pipeline.build_cell_model(sc)
-    return sc, arm, ClearanceProbe(model, joint_qpos_index(model, pipeline.JOINT_NAMES))
+    return sc, arm, ClearanceProbe(model, joint_qpos_index(model, JOINT_NAMES))
 
 
 def _moves(plan):

@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     arms = []
     for option, name in (("--robot1", args.robot1), ("--robot2", args.robot2)):
         try:
-            arms.append(robots.get(name))
+            arms.append(robots.get(name, cell="zhang2012"))  # touch-point calibration of arms
         except InputError as exc:
             raise InputError(f"{option}: {exc}") from None
     arm1, arm2 = arms

@@ -17,10 +17,10 @@ import numpy as np
 from ..errors import IKFailed
 from ..kinematics import clik
 from ..robots.fdv8 import RedundantCell
-from ..scene_positioner import PositionerScene
+from ..cells.my2019_positioner.scene import PositionerScene
 from ..seams.base import resample_arclength
 from .timing import quintic_duration, quintic_move, round_up, weld_profile
-from .zhang_pass import PlanFailure, Segment
+from .plan import PlanFailure, Segment
 
 log = logging.getLogger(__name__)
 ROBOT = "fdv8+positioner"
@@ -86,10 +86,11 @@ def _repeat(tg: clik.TaskTargets, k: int) -> clik.TaskTargets:
 
 
 def workpiece_parts(scene: PositionerScene) -> tuple:
-    """The scene's mesh parts (trimesh), scaled and placed in the table frame W (m)."""
-    from ..sim.mesh_workpiece import load_workpiece
+    """The scene's mesh parts (trimesh), scaled and placed in the table frame W (m): as
+    resolved with the scene, else loaded here."""
+    from ..seams.from_scene import load_parts
 
-    return tuple(load_workpiece(f, scene.part_scale, scene.T_W_part) for f in scene.part_files)
+    return scene.parts.meshes or tuple(load_parts(scene.parts))
 
 
 def geometry_seam(scene: PositionerScene, parts: tuple | None = None):
@@ -100,7 +101,7 @@ def geometry_seam(scene: PositionerScene, parts: tuple | None = None):
     if spec.kind == "saddle":
         return SaddleSeam(spec.main_radius, spec.branch_radius,
                           branch_axis_offset=spec.branch_offset, branch_angle=spec.branch_angle,
-                          u_range=(spec.start, spec.start + 2 * np.pi), pose=scene.T_W_part)
+                          u_range=(spec.start, spec.start + 2 * np.pi), pose=scene.parts.T_u_part)
     parts = workpiece_parts(scene) if parts is None else parts
     i, j = spec.parts
     return intersection_from_meshes(parts[i], parts[j])
@@ -169,8 +170,8 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     work, travel = scene.work_angle, scene.travel_angle
     weld_tg, tau, seam_p, seam_t, seam_n = _weld_targets(scene, dt, work, travel, parts)
     T_S_T1 = seam_torch_frame(seam_t[0], seam_n[0], weld_tg.F[0])
-    vmax = cell.max_speed * scene.transition_speed_fraction
-    amax = scene.max_accel
+    vmax = cell.max_speed * scene.motion.transition_speed_fraction
+    amax = scene.motion.max_accel
     empty = np.zeros((0, 3))
 
     def failed(segment: str, detail: str, q_start=None) -> HelixPlan:
@@ -197,7 +198,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
         return failed("weld", f"no configuration on the seam start: {exc}")
 
     # approach along the torch axis: lift -> 0 with the same C2 ramps
-    app = weld_profile(scene.lift, scene.approach_speed, min(scene.ramp, 0.5), dt)
+    app = weld_profile(scene.lift, scene.motion.approach_speed, min(scene.ramp, 0.5), dt)
     approach_tg = _lifted(_repeat(start_tg, len(app.s)), scene.lift - app.s)
     retract_tg = _lifted(_repeat(end_tg, len(app.s)), app.s)
 

@@ -23,9 +23,10 @@ import numpy as np
 
 from .. import transforms as tf
 from ..robots.arm import Arm
-from ..scene import Scene
+from ..cells.zhang2012.scene import ZhangScene as Scene
 from ..seams.base import SeamFrames, resample_arclength
 from ..seams.mitre import MitreOvalSeam
+from .plan import PlanFailure, Segment
 from .downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
 from .timing import QUINTIC_PEAK_VEL, quintic_duration, quintic_move, round_up, smoothstep5, \
     weld_profile
@@ -34,29 +35,6 @@ log = logging.getLogger(__name__)
 
 #: a per-sample joint step above this many times the speed limit means a branch jump
 BRANCH_JUMP_FACTOR = 4.0
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A named time span of the pass: samples [i0, i1] inclusive, times t0..t1 (s)."""
-
-    name: str
-    i0: int
-    i1: int
-    t0: float
-    t1: float
-    welding: bool
-
-
-@dataclass(frozen=True)
-class PlanFailure:
-    """Why and where planning stopped: time (s), segment, cause, evidence."""
-
-    time: float
-    segment: str
-    cause: str  # "reach", "joint_range", "singularity", "branch_jump", "joint_speed", ...
-    robot: str
-    detail: str
 
 
 @dataclass(frozen=True)

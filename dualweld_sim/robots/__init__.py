@@ -1,4 +1,9 @@
-"""Named robot models: ``robots.get(name)`` and ``robots.names()``."""
+"""Named robot models: ``robots.get(name)`` and ``robots.names(cell=...)``.
+
+Each robot is registered with the cell kinds that can use it: the two-robot cell takes arms
+(:class:`~dualweld_sim.robots.arm.Arm`, a spherical wrist or an offset one), the robot +
+positioner cell the FD-V8 welding robot (:class:`~dualweld_sim.robots.fdv8.SerialModel`).
+"""
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -11,6 +16,8 @@ from . import zhang2012
 _REGISTRY: dict[str, Callable[[], Arm]] = {
     "zhang2012_arm": zhang2012.make_arm,
 }
+#: the cell kinds each robot can be used in
+_CELLS: dict[str, tuple[str, ...]] = {"zhang2012_arm": ("zhang2012",)}
 
 #: the repository's models/ folder; URDF robots are models/<folder>/<file>.urdf
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
@@ -30,24 +37,39 @@ def _urdf_robot(name: str, folder: str, file: str) -> Callable[[], Arm]:
 _REGISTRY["zhang2012_arm_urdf"] = _urdf_robot("zhang2012_arm_urdf", "zhang2012_arm",
                                               "zhang2012_arm")
 _REGISTRY["ur5e"] = _urdf_robot("ur5e", "ur5e", "ur5e")
+_CELLS.update({"zhang2012_arm_urdf": ("zhang2012",), "ur5e": ("zhang2012",)})
 
 
-def names() -> list[str]:
-    """Names of every registered robot model."""
-    return sorted(_REGISTRY)
+def _fdv8():
+    from .fdv8 import make_fdv8
+    return make_fdv8()
 
 
-def register(name: str, factory: Callable[[], Arm]) -> None:
-    """Add a robot model under ``name`` (replaces an existing one)."""
+# the FD-V8 of My et al. (Table I), with the paper's torch tilt; the positioner cell builds it
+# with the scene's torch_tilt_deg (robots.fdv8.make_cell)
+_REGISTRY["fdv8"] = _fdv8
+_CELLS["fdv8"] = ("my2019_positioner",)
+
+
+def names(cell: str | None = None) -> list[str]:
+    """Names of every registered robot model (those usable in cell kind ``cell``)."""
+    return sorted(n for n in _REGISTRY if cell is None or cell in _CELLS.get(n, ()))
+
+
+def register(name: str, factory: Callable[[], Arm], cells: tuple[str, ...] = ("zhang2012",)
+             ) -> None:
+    """Add a robot model under ``name`` for the cell kinds ``cells`` (replaces an existing
+    one)."""
     _REGISTRY[name] = factory
+    _CELLS[name] = tuple(cells)
 
 
-def get(name: str) -> Arm:
-    """A fresh robot model by name; InputError lists the valid names."""
-    try:
-        return _REGISTRY[name]()
-    except KeyError:
-        raise InputError(f"unknown robot {name!r}; available robots: {', '.join(names())}") from None
+def get(name: str, cell: str | None = None) -> Arm:
+    """A fresh robot model by name (one usable in cell kind ``cell``); InputError lists the
+    valid names."""
+    if name not in names(cell):
+        raise InputError(f"unknown robot {name!r}; available robots: {', '.join(names(cell))}")
+    return _REGISTRY[name]()
 
 
 __all__ = ["Arm", "JointLimits", "get", "names", "register"]

@@ -180,6 +180,7 @@ def build_seam(spec: SeamSpec, wp: MeshPartsSpec, meshes: list | None = None) ->
     T = np.asarray(wp.T_u_part, dtype=float)
     prm = spec.params
     kind = spec.type
+    start = _placed(T, spec.start_near)
     if kind not in GEOMETRY_SEAM_TYPES:
         raise InputError(f"seam type {kind!r}: not a geometry seam "
                          f"({', '.join(GEOMETRY_SEAM_TYPES)})")
@@ -191,6 +192,8 @@ def build_seam(spec: SeamSpec, wp: MeshPartsSpec, meshes: list | None = None) ->
                           branch_angle=prm.get("branch_angle", math.pi / 2), name=spec.name,
                           pose=T)
         closed = True
+        if "start_angle" in prm:  # start_deg: the loop starts at this theta (its point, in u)
+            start = base.point(np.array([prm["start_angle"]]))[0]
     elif kind == "polyline":
         from .polyline import PolylineSeam, read_points_csv
 
@@ -239,6 +242,6 @@ def build_seam(spec: SeamSpec, wp: MeshPartsSpec, meshes: list | None = None) ->
                                      f"{len(loops) - 1}, longest first)")
                 base = loops[k]
         closed = base.closed
-    return SceneSeam(base, closed, spec.name, spec.pieces, start=_placed(T, spec.start_near),
+    return SceneSeam(base, closed, spec.name, spec.pieces, start=start,
                      reverse=spec.reverse, kind=kind)
 

@@ -1,0 +1,110 @@
+"""The two-robot cell of Zhang & Ouyang (2012) as a cell kind: r1 holds the torch, r2 grips
+the part and carries the seam under it (non-master/slave, downhand)."""
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import mujoco
+import numpy as np
+
+from ... import robots
+from ...checks.evaluate import PassData, seam_errors
+from ...planning.plan import Plan
+from ...scenefile.envelope import Envelope
+from ...scenefile.reader import SceneReader
+from ..base import Analysis, CellModel, JointSet, PlotTarget, Say
+from . import scene as scene_tables
+from .scene import ZhangRead, ZhangScene
+
+ROBOTS = ("r1", "r2")
+JOINT_NAMES = [f"{r}/joint{i}" for r in ROBOTS for i in range(1, 7)]
+
+
+class ZhangCell:
+    """Two 6-DOF arms on pedestals, the torch on r1's flange, the part in r2's gripper."""
+
+    name = scene_tables.CELL
+    summary = "two 6-DOF arms, one holds the torch, one grips the part (Zhang & Ouyang 2012)"
+    tables: Mapping[str, set[str]] = scene_tables.TABLES
+
+    def accelerations(self, r: SceneReader) -> tuple[int, list[float]]:
+        return 6, scene_tables.DEFAULT_ACCEL_DEG_S2
+
+    def read(self, r: SceneReader, env: Envelope) -> ZhangRead:
+        return scene_tables.read(r, env)
+
+    def resolve(self, read: ZhangRead) -> ZhangScene:
+        return scene_tables.resolve(read)
+
+    def build_model(self, task: ZhangScene) -> CellModel:
+        from ...sim.zhang_cell import BentPipe, ZhangCellSpec, build_spec
+
+        extra: dict
+        if task.parts is not None:  # a mesh workpiece replaces the bent pipe in body "pipe"
+            from ...seams.from_scene import load_parts
+
+            meshes = task.parts.meshes or tuple(load_parts(task.parts))
+            extra = {"parts": tuple((f"part{k}_{p.stem}".replace("/", "_"), m) for k, (p, m)
+                                    in enumerate(zip(task.parts.parts, meshes))),
+                     "grip_diameter": task.parts.grip_diameter, "part_wall": task.parts.wall,
+                     "weld_view": task.weld.spot}
+        else:
+            pipe = task.pipe
+            extra = {"pipe": BentPipe(bend_radius=pipe.bend_radius, diameter=pipe.diameter,
+                                      wall=pipe.wall, mitre_angles=tuple(pipe.mitre_angles),
+                                      straight_length=pipe.straight_length)}
+        cell = ZhangCellSpec(T_R1_R2=task.T_R1_R2, T_E1_T1=task.T_E1_T1, T_E2_T2=task.T_E2_T2,
+                             T_T2_u=task.T_T2_u, floor_z=task.floor_z,
+                             pedestal_height=task.pedestal_height, **extra)
+        spec = build_spec(cell)
+        spec.option.timestep = task.timestep
+        return CellModel(spec, spec.compile())
+
+    def joints(self, task: ZhangScene) -> JointSet:
+        lim = robots.get(task.robot_model).limits
+        return JointSet(JOINT_NAMES, np.tile(lim.lower, 2), np.tile(lim.upper, 2),
+                        np.tile(lim.max_speed, 2), np.tile(task.motion.max_accel, 2),
+                        roles={"r1": "torch robot", "r2": "part robot"})
+
+    def plan(self, task: ZhangScene, model: mujoco.MjModel, say: Say) -> Plan:
+        from ...checks.geometry import ClearanceProbe
+        from ...planning.zhang_pass import plan_pass
+        from ...sim.simulate import joint_qpos_index
+
+        arm = robots.get(task.robot_model)
+        p = plan_pass(task, arm, clearance=ClearanceProbe(model,
+                                                          joint_qpos_index(model, JOINT_NAMES)))
+        return Plan(t=p.t, q=p.q, segments=p.segments, weld_index=p.weld_index,
+                    seam_p=p.seam_p, seam_t=p.seam_t, seam_n=p.seam_n, seam_time=p.seam_time,
+                    T_S_T1=p.torch_angles.T_S_T1(), failure=p.failure, notes=p.notes,
+                    detail=p)
+
+    def analyse(self, task: ZhangScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
+        return Analysis(sections={"frames": {"T_R1_R2": task.T_R1_R2.tolist(),
+                                             "T_R1_R2_source": task.T_R1_R2_source,
+                                             "T_R1_T1_weld": plan.detail.T_R1_T1.tolist()}},
+                        info={"T_R1_R2": task.T_R1_R2_source})
+
+    def plots(self, task: ZhangScene, plan: Plan, pd: PassData, analysis: Analysis,
+              out: PlotTarget) -> None:
+        """Tool-end paths (Fig. 14: the torch tip and the gripper's tool point in R1, mm) and
+        the simulated seam deviation."""
+        from ...render.plots import plot_series, plot_tool_paths
+
+        geo_sim = pd.geo_sim
+        plot_tool_paths({"torch tip (r1)": geo_sim.tip * 1e3,
+                         "work frame u (r2)": geo_sim.T_u[:, :3, 3] * 1e3},
+                        out.path("plots/tool_paths.png"), "Tool-end paths in R1 (simulated)")
+        tw, dev, _, _ = seam_errors(geo_sim, pd)
+        plot_series(tw, {"simulated torch tip to seam": np.maximum(dev * 1e3, 1e-9)},
+                    out.path("plots/seam_deviation.png"), "deviation (mm)",
+                    "Seam deviation while welding", logy=True,
+                    limit=task.limits.max_seam_deviation * 1e3)
+
+    def describe(self, task: ZhangScene) -> dict:
+        from .describe import describe
+
+        return describe(task)
+
+
+KIND = ZhangCell()

@@ -1,0 +1,324 @@
+"""The two-robot cell's own scene tables: ``[robots]``, ``[tools]``, ``[workpiece]`` (the bent
+pipe, or a mesh via the shared reader), ``[seam]`` (the mitre oval, or a geometry seam via the
+shared reader) and ``[weld]``.
+
+:func:`read` validates them into a :class:`ZhangRead` (numbers in SI, files checked to exist);
+:func:`resolve` does the domain work (the three-point calibration, loading the meshes, building
+the seam) and returns the task the planner takes, :class:`ZhangScene`. Frames as in the paper:
+``T_R1_R2`` is R2 in R1, ``T_E1_T1`` the torch tip in r1's flange, ``T_E2_T2`` the grip in r2's,
+``T_T2_u`` the work frame u in the grip frame T2.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ... import transforms as tf
+from ...errors import InputError
+from ...kinematics.branches import LIMIT_TOL
+from ...scenefile.envelope import Envelope, LimitsSpec, MotionSpec, OutputSpec
+from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
+                                   read_geometry_seam, read_mesh_parts, resolve_geometry_seam,
+                                   resolve_mesh_parts)
+from ...scenefile.reader import (ANGLE_DEG, POS_MM, SIZE_MM, TOOL_MM, MAX_SIZE_MM, SceneReader,
+                                 check_type_keys, pose_mm_deg, show)
+from ...seams.from_scene import GEOMETRY_SEAM_TYPES, MeshPartsSpec, SceneSeam, SeamSpec
+
+CELL = "zhang2012"
+#: [workpiece] types of this cell and the [seam] types each takes
+WORKPIECE_TYPES = ("bent_pipe", "mesh")
+SEAM_TYPES = ("mitre_oval",) + GEOMETRY_SEAM_TYPES
+#: this cell's own tables and their keys (the envelope's are in scenefile.envelope)
+TABLES: dict[str, set[str]] = {
+    "robots": {"model", "calibration", "tool1_mm", "tool2_mm", "T_R1_R2_xyz_mm", "T_R1_R2_rpy_deg",
+               "r1_home_deg", "r2_home_deg", "pedestal_height_mm", "floor_z_mm"},
+    "tools": {"torch_xyz_mm", "torch_rpy_deg", "gripper_xyz_mm", "gripper_rpy_deg"},
+    "workpiece": {"type", "bend_radius_mm", "diameter_mm", "wall_mm", "mitre_angles_deg",
+                  "straight_length_mm", "T2_in_u_xyz_mm", "T2_in_u_rpy_deg",
+                  "grip_diameter_mm"} | MESH_WORKPIECE_KEYS,
+    "seam": {"type", "mitre", "alpha_deg", "arcs"}.union(*GEOMETRY_SEAM_KEYS.values()),
+    "weld": {"spot_mm", "travel_yaw_deg", "speed_mm_s", "travel_angle_deg", "work_angle_deg",
+             "torch_roll_deg", "ramp_s", "lift_mm"},
+}
+_GRIP_KEYS = {"T2_in_u_xyz_mm", "T2_in_u_rpy_deg"}
+_WORKPIECE_KEYS = {
+    "bent_pipe": {"type", "bend_radius_mm", "diameter_mm", "wall_mm", "mitre_angles_deg",
+                  "straight_length_mm"} | _GRIP_KEYS,
+    "mesh": MESH_WORKPIECE_KEYS | {"grip_diameter_mm"} | _GRIP_KEYS,
+}
+_SEAM_KEYS = {"mitre_oval": {"type", "mitre", "alpha_deg", "arcs"}, **GEOMETRY_SEAM_KEYS}
+#: the arm's default joint accelerations (deg/s^2), one arm's six joints (both arms)
+DEFAULT_ACCEL_DEG_S2 = [180.0, 180.0, 180.0, 220.0, 220.0, 400.0]
+
+
+@dataclass(frozen=True)
+class PipeSpec:
+    """Segmented right-angle bend (metres, radians)."""
+
+    bend_radius: float
+    diameter: float
+    wall: float
+    mitre_angles: tuple[float, ...]
+    straight_length: float
+
+
+@dataclass(frozen=True)
+class WeldSpec:
+    """Welding task: spot in R1 (m), travel yaw, speed (m/s), torch angles (rad), ramps (s)."""
+
+    spot: np.ndarray
+    travel_yaw: float
+    speed: float
+    travel_angle: float
+    work_angle: float
+    torch_roll: float
+    ramp: float
+    lift: float
+    arcs: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ZhangScene:
+    """A complete two-robot welding task of the Zhang & Ouyang cell, resolved (SI)."""
+
+    cell: ClassVar[str] = CELL
+
+    name: str
+    path: Path
+    description: str
+    robot_model: str
+    T_R1_R2: np.ndarray
+    T_R1_R2_source: str
+    T_E1_T1: np.ndarray
+    T_E2_T2: np.ndarray
+    T_T2_u: np.ndarray
+    pipe: PipeSpec | None             # the bent pipe (None for a mesh workpiece)
+    seam_index: int
+    seam_alpha: float
+    weld: WeldSpec
+    motion: MotionSpec
+    limits: LimitsSpec
+    output: OutputSpec
+    floor_z: float
+    pedestal_height: float
+    timestep: float
+    home: dict[str, np.ndarray | None] = field(default_factory=dict)
+    workpiece_type: str = "bent_pipe"
+    #: a mesh workpiece ([workpiece] type = "mesh"): files, scale, part frame in u, grip, wall
+    parts: MeshPartsSpec | None = None
+    #: a seam from geometry ([seam] type saddle, mesh_intersection, polyline, mesh_edge): the
+    #: table as read, and the seam built from it (pieces welded as weld.arcs = 1..pieces)
+    seam_spec: SeamSpec | None = None
+    seam: SceneSeam | None = None
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """``[robots] calibration``: the touch-point CSV and the two calibration tools (m)."""
+
+    csv: Path
+    tool1: np.ndarray
+    tool2: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ZhangRead:
+    """The cell's tables as read and validated, before resolving: every field of
+    :class:`ZhangScene` except those resolving fills (``T_R1_R2`` when calibrated, the loaded
+    meshes, the built seam); ``source`` names file, line and key in resolving's messages."""
+
+    source: SceneReader
+    fields: dict[str, Any]
+    calibration: Calibration | None
+    seam_read: GeometrySeamRead | None
+
+
+def read(r: SceneReader, env: Envelope) -> ZhangRead:
+    """Validate the cell's tables (InputError naming file, line, table and key)."""
+    from ... import robots as robot_registry
+
+    rb = r.table("robots")
+    model = r.choice("robots", rb, "model", "zhang2012_arm", robot_registry.names(cell=CELL),
+                     "robot model")
+    arm = robot_registry.get(model)
+    calibration, T12, src = _base_frame(r, rb)
+    home = {k: _home(r, rb, k, arm, model) for k in ("r1", "r2")}
+    tl = r.table("tools")
+    T_E1_T1 = pose_mm_deg(r.vector("tools", tl, "torch_xyz_mm", 3, [0, 0, 303], *TOOL_MM),
+                          r.vector("tools", tl, "torch_rpy_deg", 3, [0, -45, 0], *ANGLE_DEG))
+    T_E2_T2 = pose_mm_deg(r.vector("tools", tl, "gripper_xyz_mm", 3, [0, 0, 210], *TOOL_MM),
+                          r.vector("tools", tl, "gripper_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
+    wp = r.table("workpiece")
+    wtype = r.choice("workpiece", wp, "type", "bent_pipe", WORKPIECE_TYPES, "workpiece type")
+    check_type_keys(r, "workpiece", wp, wtype, _WORKPIECE_KEYS)
+    pipe, parts, mitres = _workpiece(r, wp, wtype)
+    T_u_T2 = pose_mm_deg(r.vector("workpiece", wp, "T2_in_u_xyz_mm", 3, None, *POS_MM),
+                         r.vector("workpiece", wp, "T2_in_u_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
+    mitre, alpha, arcs, seam_read = _seam(r, wtype, len(mitres), parts)
+    fields = dict(
+        env.fields(), robot_model=model, T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
+        T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
+        seam_alpha=float(alpha), weld=_weld(r, arcs),
+        floor_z=r.number("robots", rb, "floor_z_mm", -1300.0, *POS_MM) * 1e-3,
+        pedestal_height=r.number("robots", rb, "pedestal_height_mm", 1300.0, positive=True,
+                                 hi=POS_MM[1]) * 1e-3,
+        home=home, workpiece_type=wtype, parts=parts,
+        seam_spec=None if seam_read is None else seam_read.spec)
+    return ZhangRead(source=r, fields=fields, calibration=calibration, seam_read=seam_read)
+
+
+def resolve(rd: ZhangRead) -> ZhangScene:
+    """Calibrate T_R1_R2 (when a touch-point file is named), load the mesh parts, check the
+    grip, build the geometry seam."""
+    r, f = rd.source, dict(rd.fields)
+    if rd.calibration is not None:
+        f["T_R1_R2"], f["T_R1_R2_source"] = _calibrate(r, rd.calibration, f["robot_model"])
+    if f["parts"] is not None:
+        f["parts"] = resolve_mesh_parts(r, f["parts"])
+        if f["parts"].grip_diameter is None:
+            _check_grip(r, f["parts"], tf.inv(f["T_T2_u"]))
+        f["seam"] = resolve_geometry_seam(r, rd.seam_read, f["parts"])
+    return ZhangScene(**f)
+
+
+# ----------------------------------------------------------------------------- steps of read
+def _base_frame(r: SceneReader, rb: dict[str, Any]
+                ) -> tuple[Calibration | None, np.ndarray | None, str]:
+    """R2's base in R1: a calibration to run at resolve, or the pose given in the scene."""
+    if "calibration" in rb and ("T_R1_R2_xyz_mm" in rb or "T_R1_R2_rpy_deg" in rb):
+        raise r.fail("robots", "give either calibration or T_R1_R2_xyz_mm/_rpy_deg, not both",
+                     "calibration")
+    if "calibration" in rb:
+        cal = Calibration(
+            csv=r.file("robots", rb, "calibration"),
+            tool1=r.vector("robots", rb, "tool1_mm", 3, [0.0, 0.0, 303.0], *TOOL_MM) * 1e-3,
+            tool2=r.vector("robots", rb, "tool2_mm", 3, [0.0, 0.0, 210.0], *TOOL_MM) * 1e-3)
+        return cal, None, ""
+    for k in ("tool1_mm", "tool2_mm"):
+        if k in rb:
+            raise r.fail("robots", f"{k} is the calibration tool and only applies with "
+                         "calibration", k)
+    if "T_R1_R2_xyz_mm" not in rb:
+        raise r.fail("robots", 'missing key "T_R1_R2_xyz_mm": give Robot2\'s base in R1 '
+                     "(T_R1_R2_xyz_mm, T_R1_R2_rpy_deg) or a calibration file")
+    T12 = pose_mm_deg(r.vector("robots", rb, "T_R1_R2_xyz_mm", 3, None, *POS_MM),
+                      r.vector("robots", rb, "T_R1_R2_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
+    return None, T12, "given in the scene"
+
+
+def _home(r: SceneReader, rb: dict[str, Any], k: str, arm, model: str) -> np.ndarray | None:
+    """``[robots] r1_home_deg`` / ``r2_home_deg`` (rad), within the arm's joint ranges."""
+    key = f"{k}_home_deg"
+    if key not in rb:
+        return None
+    q_deg = r.vector("robots", rb, key, arm.n)
+    q = np.deg2rad(q_deg)
+    lo, hi = arm.limits.lower, arm.limits.upper
+    bad = np.flatnonzero((q < lo - LIMIT_TOL) | (q > hi + LIMIT_TOL))
+    if len(bad):
+        j = int(bad[0])
+        raise r.fail("robots", f"{key}: joint {j + 1} = {q_deg[j]:g} deg is outside its "
+                     f"range [{np.rad2deg(lo[j]):g}, {np.rad2deg(hi[j]):g}] deg ({model})", key)
+    return q
+
+
+def _workpiece(r: SceneReader, wp: dict[str, Any], wtype: str
+               ) -> tuple[PipeSpec | None, MeshPartsSpec | None, np.ndarray]:
+    """The bent pipe (and its mitre angles, rad) or the mesh parts (not loaded yet)."""
+    if wtype == "mesh":
+        grip = None
+        if "grip_diameter_mm" in wp:
+            grip = r.number("workpiece", wp, "grip_diameter_mm", None, *SIZE_MM) * 1e-3
+        return None, read_mesh_parts(r, wp, grip_diameter=grip), np.zeros(0)
+    mitres = r.vector("workpiece", wp, "mitre_angles_deg", 3, [15, 45, 75])
+    if not np.all(np.diff(mitres) > 0) or mitres[0] <= 0 or mitres[-1] >= 90:
+        raise r.fail("workpiece", "mitre_angles_deg must increase strictly within (0, 90), "
+                     f"got {show(wp.get('mitre_angles_deg'))}", "mitre_angles_deg")
+    pipe = PipeSpec(
+        bend_radius=r.number("workpiece", wp, "bend_radius_mm", 300, *SIZE_MM) * 1e-3,
+        diameter=r.number("workpiece", wp, "diameter_mm", 200, *SIZE_MM) * 1e-3,
+        wall=r.number("workpiece", wp, "wall_mm", 8, 0.1, MAX_SIZE_MM) * 1e-3,
+        mitre_angles=tuple(np.deg2rad(mitres)),
+        straight_length=r.number("workpiece", wp, "straight_length_mm", 400, *SIZE_MM) * 1e-3,
+    )
+    d_mm, r_mm, w_mm = pipe.diameter * 1e3, pipe.bend_radius * 1e3, pipe.wall * 1e3
+    if pipe.diameter / 2 >= pipe.bend_radius:
+        raise r.fail("workpiece", f"diameter_mm ({d_mm:g}) must be smaller than twice "
+                     f"bend_radius_mm ({r_mm:g})", "diameter_mm")
+    if pipe.wall >= pipe.diameter / 2:
+        raise r.fail("workpiece", f"wall_mm ({w_mm:g}) must be smaller than half of "
+                     f"diameter_mm ({d_mm:g})", "wall_mm")
+    return pipe, None, mitres
+
+
+def _seam(r: SceneReader, wtype: str, n_mitres: int, parts: MeshPartsSpec | None
+          ) -> tuple[int, float, list[int], GeometrySeamRead | None]:
+    """The mitre oval (mitre, alpha rad, arcs) or a geometry seam (welded in its pieces)."""
+    se = r.table("seam")
+    stype = r.choice("seam", se, "type", "mitre_oval" if wtype == "bent_pipe" else None,
+                     SEAM_TYPES, "seam type")
+    if (stype == "mitre_oval") != (wtype == "bent_pipe"):
+        raise r.fail("seam", f"type {show(stype)} does not fit [workpiece] type "
+                     f"{show(wtype)}: the bent pipe takes mitre_oval, a mesh workpiece "
+                     f"{', '.join(GEOMETRY_SEAM_TYPES)}", "type")
+    check_type_keys(r, "seam", se, stype, _SEAM_KEYS)
+    if stype != "mitre_oval":
+        assert parts is not None
+        gs = read_geometry_seam(r, se, stype, len(parts.parts))
+        return 1, 0.0, list(range(1, gs.spec.pieces + 1)), gs
+    mitre = r.integer("seam", se, "mitre", 2, 1, n_mitres)
+    arcs = se.get("arcs", [1, 2])
+    if not isinstance(arcs, list) or not arcs or any(
+            isinstance(a, bool) or not isinstance(a, int) or a not in (1, 2) for a in arcs) \
+            or len(set(arcs)) != len(arcs):
+        raise r.fail("seam", f"arcs must be a non-empty list of distinct arcs from [1, 2], "
+                     f"got {show(arcs)}", "arcs")
+    # alpha: half the angle between the axes of the sections meeting at the mitre (15 deg
+    # for the paper's four-section bend with mitres at 15, 45, 75 deg)
+    alpha = np.deg2rad(r.number("seam", se, "alpha_deg", 15.0, lo=0.0, hi=45.0))
+    return mitre, float(alpha), arcs, None
+
+
+def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
+    wd = r.table("weld")
+    return WeldSpec(
+        spot=r.vector("weld", wd, "spot_mm", 3, None, *POS_MM) * 1e-3,
+        travel_yaw=np.deg2rad(r.number("weld", wd, "travel_yaw_deg", 0.0, *ANGLE_DEG)),
+        speed=r.number("weld", wd, "speed_mm_s", lo=0.1, hi=500.0) * 1e-3,
+        travel_angle=np.deg2rad(r.number("weld", wd, "travel_angle_deg", 0.0, lo=-45, hi=45)),
+        work_angle=np.deg2rad(r.number("weld", wd, "work_angle_deg", 0.0, lo=-45, hi=45)),
+        torch_roll=np.deg2rad(r.number("weld", wd, "torch_roll_deg", 0.0, *ANGLE_DEG)),
+        ramp=r.number("weld", wd, "ramp_s", 1.0, lo=0.0, hi=30.0),
+        lift=r.number("weld", wd, "lift_mm", 80.0, lo=1.0, hi=1000.0) * 1e-3,
+        arcs=tuple(int(a) for a in arcs),
+    )
+
+
+# ----------------------------------------------------------------------------- steps of resolve
+def _calibrate(r: SceneReader, cal: Calibration, model: str) -> tuple[np.ndarray, str]:
+    """T_R1_R2 from the touch points (the three-point method of Sect. 5.1)."""
+    from ... import robots as robot_registry
+    from ...calibration import calibrate_joints, load_touch_points
+
+    arm = robot_registry.get(model)
+    try:
+        tp = load_touch_points(cal.csv)
+        res, _, _ = calibrate_joints(tp.q_r1, tp.q_r2, cal.tool1, cal.tool2, arm, arm, tp.names)
+    except InputError as exc:
+        msg = str(exc).removeprefix(f"{cal.csv}: ")
+        raise r.fail("robots", f"calibration {cal.csv.name}: {msg}", "calibration") from None
+    return res.T_R1_R2, f"calibrated from {cal.csv.name} ({res.method})"
+
+
+def _check_grip(r: SceneReader, parts: MeshPartsSpec, T_u_T2: np.ndarray) -> None:
+    """The gripper's jaws must close on a section of the loaded parts."""
+    from ...sim.zhang_cell import grip_section
+
+    try:
+        grip_section(list(parts.meshes), T_u_T2)
+    except InputError as exc:
+        raise r.fail("workpiece", f"{exc} (or give grip_diameter_mm)",
+                     "T2_in_u_xyz_mm") from None

@@ -1,0 +1,138 @@
+"""Everything a run writes into its output folder, once for every cell kind: the joint and seam
+tables, ``model.xml``, the plots, the MP4, report.json / report.md and the JUnit XML; and the
+same for a plan that failed (the report, the samples planned up to the failure, their plots).
+
+All of it is staged and moved into DIR in one commit (``report.atomic``).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from ..planning.plan import Plan
+from .atomic import StagedOutput, write_text_atomic
+from .junit import junit_xml
+from .summary import build_report, write_report
+from .tables import write_joint_table, write_seam_table
+
+
+@dataclass(frozen=True)
+class OutputChoice:
+    """What to write besides the report and the tables (None: as the scene's [output] says)
+    and where the JUnit XML goes (None: nowhere)."""
+
+    video: bool | None = None
+    plots: bool | None = None
+    junit: Path | None = None
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """A run that was planned, simulated and checked: what the outputs are written from.
+    ``scene`` is the cell's task (name, path, output), ``kind`` its cells.CellKind, ``joints``
+    its cells.JointSet, ``q_sim`` (N, n) rad the simulated joints, ``qpos_sim`` (N, nq) the
+    simulated MuJoCo state, ``pd`` the checks' PassData, ``analysis`` the cell's own results."""
+
+    scene: Any
+    kind: Any
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    joints: Any
+    plan: Plan
+    q_sim: np.ndarray
+    qpos_sim: np.ndarray
+    pd: Any
+    checks: list
+    report: dict
+    analysis: Any
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: bool) -> list[Path]:
+    """Stage every output of ``rec`` and commit them into ``out_dir``; adds ``plots_s`` and
+    ``video_s`` to ``rec.timings``. Returns the files written."""
+    sc, plan, names = rec.scene, rec.plan, rec.joints.names
+    with StagedOutput(out_dir) as stage:
+        write_joint_table(stage.path("trajectory.csv"), plan.t, plan.q, names)
+        write_joint_table(stage.path("sim.csv"), plan.t, rec.q_sim, names)
+        write_seam_table(stage.path("seam.csv"), plan.seam_time, plan.seam_p, plan.seam_n,
+                         plan.seam_t)
+        stage.path("model.xml").write_text(rec.spec.to_xml(), encoding="utf-8")
+        if (sc.output.plots if choice.plots is None else choice.plots) and len(plan.t) >= 3:
+            from ..render.pass_video import plot_plan_joints
+
+            t0 = time.perf_counter()
+            plot_plan_joints(plan, rec.joints, stage.path("plots"))
+            rec.kind.plots(sc, plan, rec.pd, rec.analysis, stage)
+            rec.timings["plots_s"] = time.perf_counter() - t0
+        if sc.output.video if choice.video is None else choice.video:
+            from ..render.pass_video import render_plan_video
+
+            t0 = time.perf_counter()
+            render_plan_video(stage.path("pass.mp4"), rec.model, plan, rec.qpos_sim,
+                              {c.name for c in rec.checks if not c.passed}, sc.name, sc.output,
+                              progress)
+            rec.timings["video_s"] = time.perf_counter() - t0
+        run_info = {"scene file": sc.path.name, **rec.analysis.info,
+                    **{k: f"{v:.2f}" for k, v in rec.timings.items()}}
+        write_report(stage.stage, rec.report, run_info)
+        junit_elsewhere = stage_junit(stage, out_dir, choice.junit, rec.report)
+        files = stage.commit()
+    write_junit(junit_elsewhere, rec.report)
+    return files
+
+
+def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_dir: Path,
+                      choice: OutputChoice) -> dict:
+    """Report a plan that could not be completed: the reach check fails with time and cause;
+    the joints planned up to the failure go to trajectory.csv and, with plots, plots/.
+    Returns the report."""
+    from ..checks.check import Check
+
+    f = plan.failure
+    checks = [Check("reach", False, 1.0, 0.0, "failures", f.time,
+                    f"{f.robot} {f.segment}: {f.detail}")]
+    nan = float("nan")
+    metrics = {k: nan for k in ("max_planned_seam_deviation_mm", "max_seam_deviation_mm",
+                                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
+                                "max_joint_speed_ratio", "min_clearance_mm")}
+    metrics["collisions"] = []
+    report = build_report(scene.name, checks, metrics, joints.table(),
+                          {"failure": f.as_dict()})
+    with StagedOutput(out_dir) as stage:
+        stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
+        if len(plan.t) >= 2:
+            write_joint_table(stage.path("trajectory.csv"), plan.t, plan.q, joints.names)
+            if scene.output.plots if choice.plots is None else choice.plots:
+                from ..render.pass_video import plot_plan_joints
+
+                plot_plan_joints(plan, joints, stage.path("plots"),
+                                 title=f"planned up to the failure at {f.time:.2f} s")
+        write_report(stage.stage, report, {"scene file": scene.path.name})
+        junit_elsewhere = stage_junit(stage, out_dir, choice.junit, report)
+        stage.commit()
+    write_junit(junit_elsewhere, report)
+    return report
+
+
+def stage_junit(stage: StagedOutput, out_dir: Path, junit: Path | None, report: dict
+                ) -> Path | None:
+    """--junit: staged with the other outputs when it names ``DIR/junit.xml``; else the path
+    to write once the outputs are in place (see :func:`write_junit`)."""
+    if junit is None:
+        return None
+    if Path(junit).resolve() == (Path(out_dir) / "junit.xml").resolve():
+        stage.path("junit.xml").write_text(junit_xml(report), encoding="utf-8")
+        return None
+    return Path(junit)
+
+
+def write_junit(path: Path | None, report: dict) -> None:
+    """Write the JUnit XML outside the output folder (temporary file, then rename)."""
+    if path is not None:
+        write_text_atomic(path, junit_xml(report))

@@ -1,0 +1,150 @@
+"""The scene envelope: the tables every cell kind reads the same way.
+
+``[scene]`` (name, description, cell), ``[motion]`` (sample step, joint accelerations, transition
+speed, approach speed), ``[limits]`` (the checks' limits), ``[sim]`` (MuJoCo timestep) and
+``[output]`` (MP4 and plots). Same keys, same validation, same messages in every cell; a cell
+supplies only how many joints ``max_accel_deg_s2`` has and its default values. SI inside.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .reader import SceneReader
+
+#: the envelope's tables and their keys
+SCHEMA: dict[str, set[str]] = {
+    "scene": {"name", "description", "cell"},
+    "motion": {"dt_s", "max_accel_deg_s2", "transition_speed_fraction", "approach_speed_mm_s"},
+    "limits": {"max_planned_seam_deviation_mm", "max_seam_deviation_mm",
+               "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
+               "min_clearance_mm"},
+    "sim": {"timestep_s"},
+    "output": {"video", "width", "height", "fps", "plots"},
+}
+DEFAULT_CELL = "zhang2012"
+
+
+@dataclass(frozen=True)
+class MotionSpec:
+    """Sampling and transition limits: plan step dt (s), max_accel (n,) rad/s^2 per joint of
+    the cell's joint vector (per arm for the two-robot cell), the transition speed as a fraction
+    of each joint's limit, the approach speed along the torch axis (m/s)."""
+
+    dt: float
+    max_accel: np.ndarray
+    transition_speed_fraction: float
+    approach_speed: float
+
+
+@dataclass(frozen=True)
+class LimitsSpec:
+    """Check limits (m, rad)."""
+
+    max_planned_seam_deviation: float
+    max_seam_deviation: float
+    max_downhand_deviation: float
+    max_torch_angle_deviation: float
+    min_clearance: float
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """What a run writes besides the report and the tables: the MP4 (and its frame size in
+    pixels and rate in frames/s) and the plots."""
+
+    video: bool
+    width: int
+    height: int
+    fps: int
+    plots: bool = True
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The envelope of one scene file, validated (SI)."""
+
+    name: str
+    path: Path
+    description: str
+    cell: str
+    motion: MotionSpec
+    limits: LimitsSpec
+    output: OutputSpec
+    timestep: float
+
+    def fields(self) -> dict:
+        """The envelope's values as keyword arguments of a cell's scene dataclass (which
+        carries them under the same names)."""
+        return {"name": self.name, "path": self.path, "description": self.description,
+                "motion": self.motion, "limits": self.limits, "output": self.output,
+                "timestep": self.timestep}
+
+
+def read_cell_name(r: SceneReader, cells: list[str]) -> str:
+    """``[scene] cell``: one of the registered cell kinds (default zhang2012)."""
+    if not isinstance(r.data.get("scene", {}), dict):
+        raise r.fail("scene", "must be a table")
+    sc = r.data.get("scene", {})
+    return r.choice("scene", sc, "cell", DEFAULT_CELL, cells, "cell")
+
+
+def read_envelope(r: SceneReader, cell: str, n_accel: int, accel_default_deg_s2: list[float]
+                  ) -> Envelope:
+    """Read and validate the envelope tables (the reader's schema must include them)."""
+    sc = r.table("scene", required=False)
+    p = r.path
+    return Envelope(name=r.text_line("scene", sc, "name", p.stem),
+                    path=p.resolve(),
+                    description=r.string("scene", sc, "description", ""),
+                    cell=cell,
+                    motion=_motion(r, n_accel, accel_default_deg_s2),
+                    limits=_limits(r), output=_output(r),
+                    timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
+                                      0.002, lo=1e-5, hi=0.01))
+
+
+def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> MotionSpec:
+    mo = r.table("motion", required=False)
+    motion = MotionSpec(
+        dt=r.number("motion", mo, "dt_s", 0.01, lo=1e-4, hi=0.1),
+        max_accel=np.deg2rad(r.vector("motion", mo, "max_accel_deg_s2", n_accel,
+                                      default_deg_s2, lo=0.0, hi=100_000.0)),
+        transition_speed_fraction=r.number("motion", mo, "transition_speed_fraction", 0.5,
+                                           lo=0.01, hi=1.0),
+        approach_speed=r.number("motion", mo, "approach_speed_mm_s", 50.0, lo=1.0,
+                                hi=2000.0) * 1e-3,
+    )
+    if np.any(motion.max_accel <= 0):
+        raise r.fail("motion", "max_accel_deg_s2 must be > 0 for every joint",
+                     "max_accel_deg_s2")
+    return motion
+
+
+def _limits(r: SceneReader) -> LimitsSpec:
+    li = r.table("limits", required=False)
+    return LimitsSpec(
+        max_planned_seam_deviation=r.number("limits", li, "max_planned_seam_deviation_mm", 0.001,
+                                            positive=True, hi=1000.0) * 1e-3,
+        max_seam_deviation=r.number("limits", li, "max_seam_deviation_mm", 0.5,
+                                    positive=True, hi=1000.0) * 1e-3,
+        max_downhand_deviation=np.deg2rad(r.number("limits", li, "max_downhand_deviation_deg",
+                                                   0.1, positive=True, hi=180.0)),
+        max_torch_angle_deviation=np.deg2rad(r.number("limits", li,
+                                                      "max_torch_angle_deviation_deg", 0.1,
+                                                      positive=True, hi=180.0)),
+        min_clearance=r.number("limits", li, "min_clearance_mm", 5.0, lo=0.0, hi=1000.0) * 1e-3,
+    )
+
+
+def _output(r: SceneReader) -> OutputSpec:
+    out = r.table("output", required=False)
+    return OutputSpec(
+        video=r.boolean("output", out, "video", True),
+        width=r.integer("output", out, "width", 960, lo=16, hi=7680),
+        height=r.integer("output", out, "height", 540, lo=16, hi=4320),
+        fps=r.integer("output", out, "fps", 30, lo=1, hi=240),
+        plots=r.boolean("output", out, "plots", True),
+    )

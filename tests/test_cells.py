@@ -1,0 +1,215 @@
+"""Every registered cell kind answers the envelope and the shared geometry tables the same way.
+
+Parametrised over ``cells.names()``: a new cell kind gets these checks for free, and must ship
+a bundled scene of its kind (whose mesh workpiece and saddle seam the geometry cases edit).
+"""
+from __future__ import annotations
+
+import ast
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dualweld_sim import cells, robots, scene
+from dualweld_sim.errors import InputError
+
+REPO = Path(__file__).resolve().parents[1]
+SCENES = sorted((REPO / "scenes").glob("*.toml"))
+
+
+def _cell_of(p: Path) -> str:
+    return tomllib.loads(p.read_text()).get("scene", {}).get("cell", "zhang2012")
+
+
+def _example(kind: str, mesh: bool = False) -> Path:
+    """A bundled scene of the kind (one with a mesh workpiece and a saddle seam if asked)."""
+    for p in SCENES:
+        d = tomllib.loads(p.read_text())
+        if _cell_of(p) == kind and (not mesh or (d.get("workpiece", {}).get("type") == "mesh"
+                                                 and d.get("seam", {}).get("type") == "saddle")):
+            return p
+    raise AssertionError(f"cell kind {kind!r} has no bundled scene"
+                         + (" with a mesh workpiece and a saddle seam" if mesh else ""))
+
+
+KINDS = cells.names()
+
+
+def _edited(src: Path, tmp_path: Path, table: str, key: str, value: str | None) -> Path:
+    """A copy of ``src`` in ``tmp_path`` with ``table.key`` set to the TOML ``value`` (None: the
+    key removed), or added at the end of the table."""
+    lines = src.read_text().splitlines()
+    out, current, done = [], "", False
+    for ln in lines:
+        m = re.match(r"^\[([^\]]+)\]\s*(#.*)?$", ln.strip())
+        if m:
+            if current == table and not done and value is not None:
+                out.append(f"{key} = {value}")
+                done = True
+            current = m.group(1)
+        elif current == table and re.match(rf"^\s*{re.escape(key)}\s*=", ln):
+            if value is not None:
+                out.append(f"{key} = {value}")
+            done = True
+            continue
+        out.append(ln)
+    if not done and value is not None:
+        if current != table:
+            out.append(f"[{table}]")
+        out.append(f"{key} = {value}")
+    # a copy out of the bundled scenes' folder: its data files are found among the bundled ones
+    p = tmp_path / f"edit{len(list(tmp_path.glob('edit*.toml')))}_{src.name}"
+    p.write_text("\n".join(out) + "\n")
+    return p
+
+
+@pytest.fixture
+def edit(tmp_path):
+    def make(src: Path, table: str, key: str, value: str | None) -> Path:
+        return _edited(src, tmp_path, table, key, value)
+
+    return make
+
+
+def _refused(p: Path) -> str:
+    with pytest.raises(InputError) as e:
+        scene.load(p)
+    return str(e.value)
+
+
+def test_every_kind_is_registered_and_named():
+    assert set(KINDS) >= {"zhang2012", "my2019_positioner"}
+    for k in KINDS:
+        assert cells.get(k).name == k
+    with pytest.raises(InputError, match="available cells"):
+        cells.get("no_such_cell")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_example_scene_loads_builds_and_names_its_joints(kind):
+    sc = scene.load(_example(kind))
+    assert sc.cell == kind
+    k = cells.get(kind)
+    cm = k.build_model(sc)
+    js = k.joints(sc)
+    names = [cm.model.joint(i).name for i in range(cm.model.njnt)]
+    assert set(js.names) <= set(names)
+    assert js.lower.shape == js.upper.shape == js.max_speed.shape == js.max_accel.shape \
+        == (len(js.names),)
+    assert np.all(js.lower < js.upper) and np.all(js.max_speed > 0) and np.all(js.max_accel > 0)
+    d = k.describe(sc)
+    assert {"robots", "workpiece", "seam"} <= set(d)
+
+
+# ------------------------------------------------------------------ the drift cases, per kind
+@pytest.mark.parametrize("kind", KINDS)
+def test_name_with_a_tab_is_refused(kind, edit):
+    msg = _refused(edit(_example(kind), "scene", "name", '"seam\\t2"'))
+    assert "[scene] name must be a non-empty line" in msg and "control characters" in msg
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_fractional_width_is_refused(kind, edit):
+    msg = _refused(edit(_example(kind), "output", "width", "960.5"))
+    assert "[output] width must be an integer, got 960.5" in msg
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_misspelt_keys_and_names_get_did_you_mean(kind, edit):
+    msg = _refused(edit(_example(kind), "limits", "min_clearence_mm", "5.0"))
+    assert 'did you mean "min_clearance_mm"?' in msg
+    msg = _refused(edit(_example(kind, mesh=True), "workpiece", "type", '"meshh"'))
+    assert 'unknown workpiece type "meshh"; did you mean "mesh"?' in msg
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("key,value", [("max_seam_deviation_mm", "5000.0"),
+                                       ("max_downhand_deviation_deg", "500.0"),
+                                       ("min_clearance_mm", "2000.0")])
+def test_limits_are_bounded_above(kind, key, value, edit):
+    msg = _refused(edit(_example(kind), "limits", key, value))
+    assert f"[limits] {key} = {value.rstrip('0').rstrip('.')}" in msg.replace(".0 is", " is")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_envelope_reads_to_the_same_values(kind, edit):
+    """The same [limits], [output] and [sim] text gives the same values in every cell."""
+    p = _example(kind)
+    for key, val in (("max_seam_deviation_mm", "0.25"), ("min_clearance_mm", "7.5")):
+        p = edit(p, "limits", key, val)
+    p = edit(edit(p, "output", "width", "640"), "sim", "timestep_s", "0.001")
+    sc = scene.load(p)
+    assert sc.limits.max_seam_deviation == pytest.approx(0.25e-3, rel=1e-15)
+    assert sc.limits.min_clearance == pytest.approx(7.5e-3, rel=1e-15)
+    assert sc.output.width == 640 and sc.timestep == 0.001
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_seam_parts_count_from_zero(kind, edit):
+    src = _example(kind, mesh=True)
+    p = edit(src, "seam", "type", '"mesh_intersection"')
+    for k in ("main_radius_mm", "branch_radius_mm", "branch_offset_mm", "branch_angle_deg",
+              "start_near_mm", "start_deg", "pieces"):
+        p = edit(p, "seam", k, None)
+    ok = edit(p, "seam", "parts", "[0, 1]")
+    assert scene.load(ok).seam is not None
+    msg = _refused(edit(p, "seam", "parts", "[1, 2]"))
+    assert "parts must be two different indices into [workpiece] parts (0..1), got [1, 2]" in msg
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_saddle_start_as_angle_or_point(kind, edit):
+    """start_deg (theta round the branch) and start_near_mm (a point in the part frame) pick
+    the same start in every cell; both at once are refused."""
+    src = _example(kind, mesh=True)
+    base = edit(edit(edit(src, "seam", "start_near_mm", None), "seam", "start_deg", None),
+                "seam", "pieces", None)
+    theta = 2.2
+    by_angle = edit(base, "seam", "start_deg", repr(float(np.rad2deg(theta))))
+    # the saddle's point at theta, in the part frame (main pipe 150 mm, branch 75 mm)
+    R, r = 150.0, 75.0
+    pt = [r * np.cos(theta), r * np.sin(theta), np.sqrt(R * R - (r * np.sin(theta)) ** 2)]
+    by_point = edit(base, "seam", "start_near_mm", "[" + ", ".join(repr(float(v)) for v in pt) + "]")
+    a, b = scene.load(by_angle), scene.load(by_point)
+    start = {}
+    for name, sc in (("angle", a), ("point", b)):
+        start[name] = _start_point(sc)
+    assert np.linalg.norm(start["angle"] - start["point"]) < 2e-5  # m: 20 um (dense grid)
+    both = edit(by_angle, "seam", "start_near_mm", "[0.0, 0.0, 150.0]")
+    assert "give either start_deg or start_near_mm" in _refused(both)
+
+
+def _start_point(sc) -> np.ndarray:
+    """The seam's first point in the part frame (m)."""
+    if sc.cell == "zhang2012":
+        p_u = sc.seam.point(np.array([0.0]))[0]
+        T = sc.parts.T_u_part
+    else:
+        from dualweld_sim.planning.positioner_pass import geometry_seam
+
+        s = geometry_seam(sc)
+        p_u = s.point(np.array([s.u_range[0]]))[0]
+        T = sc.parts.T_u_part
+    return T[:3, :3].T @ (p_u - T[:3, 3])
+
+
+# ------------------------------------------------------------------ one source for each name
+def test_positioners_are_defined_once():
+    pkg = REPO / "dualweld_sim"
+    defs = []
+    for f in pkg.rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and
+                                                    t.id == "POSITIONERS" for t in node.targets):
+                defs.append(f.relative_to(pkg))
+    assert len(defs) == 1, defs
+
+
+def test_robots_registry_knows_every_robot_of_every_cell():
+    assert {"zhang2012_arm", "fdv8"} <= set(robots.names())
+    assert robots.get("fdv8").n == 6
+    assert set(robots.names(cell="my2019_positioner")) == {"fdv8"}
+    assert "fdv8" not in robots.names(cell="zhang2012")
