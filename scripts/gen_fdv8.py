@@ -32,20 +32,13 @@ for p in (REPO, REPO / "scripts"):
     if str(p) not in sys.path:  # run from a checkout without installing
         sys.path.insert(0, str(p))
 
-from gen_models import (  # noqa: E402
-    SKY_AND_FLOOR_ASSETS,
-    VISUAL_INSET,
-    Prim,
-    box,
-    cyl,
-    fmt,
-    geom_xml,
-    link_geoms_xml,
-    link_inertial,
-    pose_attrs,
-    rot_x,
-    rot_z,
-)
+from modelgen import mjcf  # noqa: E402
+from modelgen.files import write_files  # noqa: E402
+from modelgen.fmt import fmt  # noqa: E402
+from modelgen.frames import rot_z, std_dh_fixed, translation  # noqa: E402
+from modelgen.mjcf import Body, ServoClass, class_of_joint  # noqa: E402
+from modelgen.prims import VISUAL_INSET, Prim, box, cyl  # noqa: E402
+from modelgen.readme import markdown_table, span  # noqa: E402
 
 from dualweld_sim.robots import fdv8  # noqa: E402
 
@@ -67,18 +60,26 @@ NOZZLE_CLEARANCE = 0.005
 # Joint and servo classes (assumed). Armature: reflected rotor inertia. Gains: ~10 Hz servos on
 # the effective joint inertia at a welding pose (kp ~ M (2 pi 10)^2, kv ~ 2 M (2 pi 10)); the
 # simulation adds an inverse-dynamics feed-forward, so tracking does not rest on the gains.
-SERVO_CLASSES = {
-    # name: (joints, armature kg m^2, damping N m s/rad, torque limit N m, kp N m/rad, kv N m s/rad)
-    "axis_big": ((1, 2, 3), 8.0, 20.0, 3000.0, 1.2e5, 3.0e3),
-    "axis_wrist": ((4, 5, 6), 0.8, 2.0, 300.0, 6.0e3, 150.0),
-}
+SERVO_CLASSES = (
+    # name, joints, armature kg m^2, damping N m s/rad, torque limit N m, kp N m/rad, kv N m s/rad
+    ServoClass("axis_big", (1, 2, 3), 8.0, 20.0, 3000.0, 1.2e5, 3.0e3),
+    ServoClass("axis_wrist", (4, 5, 6), 0.8, 2.0, 300.0, 6.0e3, 150.0),
+)
 #: the positioner axis: armature (motor and gear), damping, torque limit, gains
 POSITIONER_SERVO = (10.0, 20.0, 3000.0, 1.2e5, 3.0e3)
 TABLE_MASS = 25.0
 #: the faceplate is smaller than the 0.3 m tube it carries, so the torch clears it at x_W = 10 mm
 TABLE_RADIUS = 0.25
 TABLE_THICKNESS = 0.05
-
+#: materials, name -> rgba: every model's, the torch's, the positioner tables'
+MATERIALS = {"base": "0.25 0.25 0.27 1", "body": "0.90 0.90 0.88 1", "dark": "0.15 0.15 0.16 1"}
+TORCH_MATERIALS = {"torch": "0.1 0.1 0.12 1", "copper": "0.78 0.45 0.2 1",
+                   "wire": "0.85 0.85 0.9 1"}
+TABLE_MATERIALS = {"table": "0.55 0.57 0.6 1"}
+#: where the servo numbers of every model here come from (commented in each class)
+SERVO_NOTE = "scripts/gen_fdv8.py"
+#: the site marking a workpiece frame
+WORK_SITE = {"size": 0.008, "rgba": "0.2 1 0.2 1"}
 
 def link_prims() -> tuple[list[Prim], ...]:
     """Collision/visual primitives of link1..link6 in their body frames (DH frame i-1 turned by
@@ -116,20 +117,14 @@ def body_frames(rows: tuple[fdv8.DHRowNumbers, ...]) -> list[np.ndarray]:
         F = prev.copy()
         F[:3, :3] = F[:3, :3] @ rot_z(row.theta_offset)
         out.append(F)
-        A = np.eye(4)  # fixed part of this row: Tz(d) Tx(a) Rx(alpha)
-        A[:3, :3] = rot_x(row.alpha)
-        A[:3, 3] = [row.a, 0.0, row.d]
-        prev = A
+        prev = std_dh_fixed(row.d, row.a, row.alpha)
     return out
 
 
 def torch_tip_pose(rows: tuple[fdv8.DHRowNumbers, ...]) -> np.ndarray:
     """DH frame 6 (the TCP) in link6's body frame: Tz(d6) Rx(alpha6)."""
     r6 = rows[-1]
-    T = np.eye(4)
-    T[:3, :3] = rot_x(r6.alpha)
-    T[:3, 3] = [r6.a, 0.0, r6.d]
-    return T
+    return std_dh_fixed(r6.d, r6.a, r6.alpha)
 
 
 def torch_prims(T_tip: np.ndarray) -> tuple[list[Prim], list[Prim]]:
@@ -149,47 +144,24 @@ def torch_prims(T_tip: np.ndarray) -> tuple[list[Prim], list[Prim]]:
     return visual, collision
 
 
-def _defaults(model: str, classes: dict, extra_materials: str = "") -> list[str]:
-    L = ["  <default>", f'    <default class="{model}">',
-         '      <geom contype="0" conaffinity="0"/>',
-         "      <!-- gravity is compensated by the controller's model feed-forward (gravcomp on",
-         "           the links), routed through the actuators so the torque limits apply to it -->",
-         '      <joint axis="0 0 1" actuatorgravcomp="true"/>']
-    for name, (joints, arma, damp, tau, kp, kv) in classes.items():
-        L += [f'      <default class="{name}">',
-              f"        <!-- joints {', '.join(map(str, joints))}: scripts/gen_fdv8.py -->",
-              f'        <joint armature="{fmt(arma)}" damping="{fmt(damp)}" '
-              f'actuatorfrcrange="{fmt(-tau)} {fmt(tau)}"/>',
-              f'        <position kp="{fmt(kp)}" kv="{fmt(kv)}"/>',
-              "      </default>"]
-    L += ['      <default class="visual">', '        <geom contype="0" conaffinity="0" group="2"/>',
-          "      </default>", '      <default class="collision">',
-          '        <geom contype="1" conaffinity="1" group="3"/>', "      </default>",
-          '      <site size="0.01" rgba="1 0 0 1" group="4"/>', "    </default>", "  </default>",
-          "", "  <asset>", '    <material name="base" rgba="0.25 0.25 0.27 1"/>',
-          '    <material name="body" rgba="0.90 0.90 0.88 1"/>',
-          '    <material name="dark" rgba="0.15 0.15 0.16 1"/>']
-    if extra_materials:
-        L.append(extra_materials)
-    L += ["  </asset>", ""]
-    return L
-
-
-def _actuators(joints: list[tuple[int, str, float, float]]) -> list[str]:
-    """The <actuator> block (position servos act<i> on joint<i>, class, ctrlrange = range) and
-    the closing tag of the model."""
-    L = ["  <actuator>"]
-    for i, cls, lo, hi in joints:
-        L.append(f'    <position name="act{i}" joint="joint{i}" class="{cls}" '
-                 f'ctrlrange="{fmt(lo)} {fmt(hi)}"/>')
-    return L + ["  </actuator>", "</mujoco>"]
-
-
 def _joint_class(i: int) -> str:
-    for name, (joints, *_rest) in SERVO_CLASSES.items():
-        if i in joints:
-            return name
-    raise ValueError(f"joint {i} has no servo class")
+    return class_of_joint(SERVO_CLASSES, i)
+
+
+def _servo(name: str, joint: int, numbers: tuple[float, float, float, float, float]
+           ) -> ServoClass:
+    """A positioner axis's class from (armature, damping, torque, kp, kv)."""
+    return ServoClass(name, (joint,), *numbers)
+
+
+def _model_xml(model: str, description: list[str], classes: tuple[ServoClass, ...],
+               materials: dict[str, str], base: Body, excludes: list[tuple[str, str]],
+               joints: list[tuple[int, str, float, float]]) -> str:
+    """A model file of this script (its header, servo note and materials; actuators on
+    ``joints``: (i, class, lower, upper))."""
+    return mjcf.model_xml(header=HEADER, model=model, description=description, classes=classes,
+                          servo_note=SERVO_NOTE, materials={**MATERIALS, **materials},
+                          base=base, excludes=excludes, actuators=joints)
 
 
 def arm_xml() -> str:
@@ -198,72 +170,37 @@ def arm_xml() -> str:
     robot = fdv8.make_fdv8()
     rows = fdv8.robot_dh_rows()
     ranges = np.column_stack([robot.lower, robot.upper])
-    L = [f"<!-- {HEADER} -->", f'<mujoco model="{model}">',
-         f"  <!-- {robot.description}.",
-         "       World frame = robot base frame B (floor, on the J1 axis); body link<i> = DH frame",
-         "       i-1 turned by joint i (standard DH); site torch_tip = DH frame 6 (the TCP, z = the",
-         "       torch axis into the work). Metres, radians. See README.md. -->",
-         '  <compiler angle="radian" autolimits="true"/>', '  <option integrator="implicitfast"/>',
-         ""]
-    L += _defaults(model, SERVO_CLASSES,
-                   '    <material name="torch" rgba="0.1 0.1 0.12 1"/>\n'
-                   '    <material name="copper" rgba="0.78 0.45 0.2 1"/>\n'
-                   '    <material name="wire" rgba="0.85 0.85 0.9 1"/>')
-    add = L.append
-    add("  <worldbody>")
-    add(f'    <body name="base" childclass="{model}">')
-    base = [cyl("base_drum", (0, 0, 0), (0, 0, 0.25), 0.2, "base"),
-            box("base_plate", (0, 0, 0.012), (0.3, 0.3, 0.012), "base")]
-    for p in base:
-        add(geom_xml(p, "visual", "      "))
-        add(geom_xml(p, "collision", "      "))
-    indent = "      "
-    frames = body_frames(rows)
-    prims = link_prims()
-    for i, (F, row) in enumerate(zip(frames, rows), start=1):
-        add(f"{indent}<!-- DH row {i}: d = {row.d * 1e3:g} mm, a = {row.a * 1e3:g} mm, "
-            f"alpha = {np.rad2deg(row.alpha):g} deg, theta offset = "
-            f"{np.rad2deg(row.theta_offset):g} deg -->")
-        add(f'{indent}<body name="link{i}" {pose_attrs(F)} gravcomp="1">')
-        inner = indent + "  "
-        add(f"{inner}{link_inertial(prims[i - 1], LINK_MASS[i - 1])}")
-        lo, hi = ranges[i - 1]
-        add(f'{inner}<joint name="joint{i}" class="{_joint_class(i)}" '
-            f'range="{fmt(lo)} {fmt(hi)}"/>  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->')
-        # visual twins: box faces flush with a cylinder cap pulled back (gen_models.VISUAL_INSET)
-        for line in link_geoms_xml(prims[i - 1], inner):
-            add(line)
-        indent = inner
     T_tip = torch_tip_pose(rows)
     visual, collision = torch_prims(T_tip)
-    add(f'{indent}<site name="flange" pos="0 0 {fmt(fdv8.WRIST_TO_FLANGE)}"/>')
-    add(f"{indent}<!-- the torch: TCP on the J6 axis {fdv8.D6 * 1e3:g} mm from the wrist centre, "
-        f"axis bent {abs(np.rad2deg(fdv8.TORCH_TILT)):g} deg off J6 (Table I row 6) -->")
-    add(f'{indent}<body name="torch" gravcomp="1">')
-    inner = indent + "  "
-    add(f"{inner}{link_inertial(collision, TORCH_MASS)}")
-    for p in visual:
-        add(geom_xml(p, "visual", inner))
-    for p in collision:
-        add(geom_xml(p, "collision", inner))
-    add(f'{inner}<site name="torch_tip" {pose_attrs(T_tip)} size="0.004" rgba="1 0.3 0 1"/>')
-    add(f"{indent}</body>")
-    for _ in range(len(frames)):
-        indent = indent[:-2]
-        add(f"{indent}</body>")
-    add("    </body>")
-    add("  </worldbody>")
-    add("")
-    add("  <contact>")
+    torch = Body("torch", (mjcf.link_inertial(collision, TORCH_MASS),
+                           *(mjcf.geom_xml(p, "visual") for p in visual),
+                           *(mjcf.geom_xml(p, "collision") for p in collision),
+                           mjcf.site_xml("torch_tip", T_tip, 0.004, "1 0.3 0 1")))
+    tool = [mjcf.site_xml("flange", translation(z=fdv8.WRIST_TO_FLANGE)),
+            f"<!-- the torch: TCP on the J6 axis {fdv8.D6 * 1e3:g} mm from the wrist centre, "
+            f"axis bent {abs(np.rad2deg(fdv8.TORCH_TILT)):g} deg off J6 (Table I row 6) -->", torch]
+    links = []
+    for i, (F, row, prims) in enumerate(zip(body_frames(rows), rows, link_prims()), start=1):
+        joint = mjcf.joint_xml(f"joint{i}", _joint_class(i), *ranges[i - 1])
+        links.append((f"<!-- DH row {i}: d = {row.d * 1e3:g} mm, a = {row.a * 1e3:g} mm, "
+                      f"alpha = {np.rad2deg(row.alpha):g} deg, theta offset = "
+                      f"{np.rad2deg(row.theta_offset):g} deg -->",
+                      mjcf.link_body(f"link{i}", F, prims, LINK_MASS[i - 1], joint,
+                                     tool if i == len(rows) else ())))
+    base = Body("base", (*mjcf.geom_pairs([cyl("base_drum", (0, 0, 0), (0, 0, 0.25), 0.2, "base"),
+                                           box("base_plate", (0, 0, 0.012), (0.3, 0.3, 0.012),
+                                               "base")]),
+                         *mjcf.chain(links)), gravcomp=False, childclass=model)
     names = ["base"] + [f"link{i}" for i in range(1, 7)]
-    for a, b in zip(names[:-1], names[1:]):
-        add(f'    <exclude body1="{a}" body2="{b}"/>')
-    add('    <exclude body1="link6" body2="torch"/>')
-    add('    <exclude body1="link5" body2="torch"/>')
-    add("  </contact>")
-    add("")
-    L += _actuators([(i, _joint_class(i), *ranges[i - 1]) for i in range(1, 7)])
-    return "\n".join(L) + "\n"
+    return _model_xml(
+        model,
+        [f"{robot.description}.",
+         "World frame = robot base frame B (floor, on the J1 axis); body link<i> = DH frame",
+         "i-1 turned by joint i (standard DH); site torch_tip = DH frame 6 (the TCP, z = the",
+         "torch axis into the work). Metres, radians. See README.md."],
+        SERVO_CLASSES, TORCH_MATERIALS, base,
+        mjcf.chain_excludes(names) + [("link6", "torch"), ("link5", "torch")],
+        [(i, _joint_class(i), *ranges[i - 1]) for i in range(1, 7)])
 
 
 def positioner_xml() -> str:
@@ -272,56 +209,33 @@ def positioner_xml() -> str:
     pos = fdv8.make_positioner()
     (row,) = fdv8.positioner_dh_rows()
     lo, hi = float(pos.lower[0]), float(pos.upper[0])
-    arma, damp, tau, kp, kv = POSITIONER_SERVO
-    classes = {"table_axis": ((1,), arma, damp, tau, kp, kv)}
     h = fdv8.POSITIONER_ORIGIN[2]  # axis height above the floor: the floor is at x = -h in P0
-    L = [f"<!-- {HEADER} -->", f'<mujoco model="{model}">',
-         f"  <!-- {pos.description}.",
-         "       World frame = the positioner's DH frame P0: z = the table axis (pointing from the",
-         f"       headstock to the table), x = up; the floor is at x = {fmt(-h)} m. Site",
-         "       work_frame = the table frame W (x along the axis, origin on the axis at the table",
-         "       face, z up at q = 0). Metres, radians. See README.md. -->",
-         '  <compiler angle="radian" autolimits="true"/>', '  <option integrator="implicitfast"/>',
-         ""]
-    L += _defaults(model, classes, '    <material name="table" rgba="0.55 0.57 0.6 1"/>')
-    add = L.append
     face = row.d
     spindle = face - TABLE_THICKNESS
     # headstock: a stand from the floor to just above the axis, a motor housing behind it
-    base = [box("headstock", ((-h + 0.15) / 2, 0.0, spindle - 0.18), ((h + 0.15) / 2, 0.25, 0.17),
-                "base"),
-            cyl("motor", (0.0, 0.0, spindle - 0.55), (0.0, 0.0, spindle - 0.35), 0.12, "dark")]
-    add("  <worldbody>")
-    add(f'    <body name="base" childclass="{model}">')
-    for p in base:
-        add(geom_xml(p, "visual", "      "))
-        add(geom_xml(p, "collision", "      "))
+    stand = [box("headstock", ((-h + 0.15) / 2, 0.0, spindle - 0.18), ((h + 0.15) / 2, 0.25, 0.17),
+                 "base"),
+             cyl("motor", (0.0, 0.0, spindle - 0.55), (0.0, 0.0, spindle - 0.35), 0.12, "dark")]
     table = [cyl("spindle", (0, 0, spindle - 0.01), (0, 0, spindle), 0.12, "dark"),
              cyl("table", (0, 0, spindle), (0, 0, face), TABLE_RADIUS, "table"),
              box("table_mark", (TABLE_RADIUS - 0.04, 0, face - 0.02), (0.03, 0.01, 0.021), "dark")]
-    add("      <!-- the turning table: joint1 about z (the axis), the face at d7 along it -->")
-    add('      <body name="table" gravcomp="1">')
-    add(f'        <inertial pos="0 0 {fmt(face - TABLE_THICKNESS / 2)}" mass="{fmt(TABLE_MASS)}" '
-        f'diaginertia="{" ".join(f"{x:.6g}" for x in _disc_inertia())}"/>')
-    add(f'        <joint name="joint1" class="table_axis" range="{fmt(lo)} {fmt(hi)}"/>'
-        f"  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->")
-    for p in table:
-        add(geom_xml(p, "visual", "        "))
-        add(geom_xml(p, "collision", "        "))
-    T_W = np.eye(4)
-    T_W[:3, 3] = [0.0, 0.0, face]
-    T_W = T_W @ fdv8.work_in_table_pose()
-    add(f'        <site name="work_frame" {pose_attrs(T_W)} size="0.008" rgba="0.2 1 0.2 1"/>')
-    add("      </body>")
-    add("    </body>")
-    add("  </worldbody>")
-    add("")
-    add("  <contact>")
-    add('    <exclude body1="base" body2="table"/>')
-    add("  </contact>")
-    add("")
-    L += _actuators([(1, "table_axis", lo, hi)])
-    return "\n".join(L) + "\n"
+    T_W = translation(z=face) @ fdv8.work_in_table_pose()
+    turning = Body("table", (
+        mjcf.diag_inertial((0.0, 0.0, face - TABLE_THICKNESS / 2), TABLE_MASS, _disc_inertia()),
+        mjcf.joint_xml("joint1", "table_axis", lo, hi), *mjcf.geom_pairs(table),
+        mjcf.site_xml("work_frame", T_W, **WORK_SITE)))
+    base = Body("base", (*mjcf.geom_pairs(stand),
+                         "<!-- the turning table: joint1 about z (the axis), the face at d7 along "
+                         "it -->", turning), gravcomp=False, childclass=model)
+    return _model_xml(
+        model,
+        [f"{pos.description}.",
+         "World frame = the positioner's DH frame P0: z = the table axis (pointing from the",
+         f"headstock to the table), x = up; the floor is at x = {fmt(-h)} m. Site",
+         "work_frame = the table frame W (x along the axis, origin on the axis at the table",
+         "face, z up at q = 0). Metres, radians. See README.md."],
+        (_servo("table_axis", 1, POSITIONER_SERVO),), TABLE_MATERIALS, base,
+        [("base", "table")], [(1, "table_axis", lo, hi)])
 
 
 #: tilt-rotate positioner (assumed): cradle and turntable masses (kg), turntable radius (m)
@@ -340,20 +254,9 @@ def tilt_rotate_xml() -> str:
     pos = fdv8.make_tilt_rotate_positioner()
     rows = fdv8.tilt_rotate_dh_rows()
     ranges = np.column_stack([pos.lower, pos.upper])
-    classes = {"tilt_axis": ((1,), *TILT_SERVO), "rotate_axis": ((2,), *ROTATE_SERVO)}
+    classes = (_servo("tilt_axis", 1, TILT_SERVO), _servo("rotate_axis", 2, ROTATE_SERVO))
     h = fdv8.TILT_ROTATE_ORIGIN[2]  # tilt axis height: the floor is at y = +h in P0
     face = rows[1].d
-    L = [f"<!-- {HEADER} -->", f'<mujoco model="{model}">',
-         f"  <!-- {pos.description}.",
-         "       World frame = the positioner's DH frame P0: z = the tilt axis, y = down (the",
-         f"       floor is at y = {fmt(h)} m), x = the table's x at tilt 0. Body cradle turns",
-         "       about z (joint1, tilt); body table is DH frame 1 (z = the turntable axis, up at",
-         "       tilt 0) turned by joint2 (rotate); site work_frame = the table frame W (z = the",
-         "       table normal, origin on the axis at the face). Metres, radians. -->",
-         '  <compiler angle="radian" autolimits="true"/>', '  <option integrator="implicitfast"/>',
-         ""]
-    L += _defaults(model, classes, '    <material name="table" rgba="0.55 0.57 0.6 1"/>')
-    add = L.append
     # two pedestals carrying the trunnions at z = +-PEDESTAL_SPAN / 2, floor to the tilt axis:
     # the space under the table stays free for long parts swinging down when tilted
     stand = []
@@ -361,12 +264,6 @@ def tilt_rotate_xml() -> str:
         stand.append(box(f"pedestal{k}", (0.0, (h - 0.05) / 2, z), (0.12, (h + 0.05) / 2,
                                                                       0.06), "base"))
         stand.append(cyl(f"bearing{k}", (0, 0, z - 0.07), (0, 0, z + 0.07), 0.09, "dark"))
-    add("  <worldbody>")
-    add(f'    <body name="base" childclass="{model}">')
-    for p in stand:
-        add(geom_xml(p, "visual", "      "))
-        add(geom_xml(p, "collision", "      "))
-    frames = body_frames(rows)
     # cradle (body frame = P0 turned by the tilt): trunnion shaft along z, a plate under the
     # turntable (table normal = -y here)
     cradle = [cyl("trunnion", (0, 0, -PEDESTAL_SPAN / 2), (0, 0, PEDESTAL_SPAN / 2), 0.05,
@@ -376,46 +273,36 @@ def tilt_rotate_xml() -> str:
                  cyl("table", (0, 0, face - 0.03), (0, 0, face), TURNTABLE_RADIUS, "table"),
                  box("table_mark", (TURNTABLE_RADIUS - 0.04, 0, face - 0.015),
                      (0.03, 0.01, 0.016), "dark")]
-    names = ("cradle", "table")
-    masses = (CRADLE_MASS, TURNTABLE_MASS)
-    indent = "      "
-    for i, (F, prims, name, mass) in enumerate(zip(frames, (cradle, turntable), names, masses),
-                                               start=1):
-        add(f'{indent}<body name="{name}" {pose_attrs(F)} gravcomp="1">')
-        inner = indent + "  "
-        add(f"{inner}{link_inertial(prims, mass)}")
-        lo, hi = ranges[i - 1]
-        cls = "tilt_axis" if i == 1 else "rotate_axis"
-        add(f'{inner}<joint name="joint{i}" class="{cls}" range="{fmt(lo)} {fmt(hi)}"/>'
-            f"  <!-- {rows[i - 1].name}: {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->")
-        for p in prims:
-            add(geom_xml(p, "visual", inner))
-            add(geom_xml(p, "collision", inner))
-        indent = inner
-    add(f'{indent}<site name="work_frame" pos="0 0 {fmt(face)}" size="0.008" '
-        'rgba="0.2 1 0.2 1"/>')
-    for _ in range(2):
-        indent = indent[:-2]
-        add(f"{indent}</body>")
-    add("    </body>")
-    add("  </worldbody>")
-    add("")
-    add("  <contact>")
-    add('    <exclude body1="base" body2="cradle"/>')
-    add('    <exclude body1="base" body2="table"/>')
-    add('    <exclude body1="cradle" body2="table"/>')
-    add("  </contact>")
-    add("")
-    L += _actuators([(1, "tilt_axis", *ranges[0]), (2, "rotate_axis", *ranges[1])])
-    return "\n".join(L) + "\n"
+    links = []
+    for i, (F, prims, name, mass, cls) in enumerate(zip(
+            body_frames(rows), (cradle, turntable), ("cradle", "table"),
+            (CRADLE_MASS, TURNTABLE_MASS), classes), start=1):
+        # (no box face of these links is flush with a cylinder cap: the visual twins equal them)
+        joint = mjcf.joint_xml(f"joint{i}", cls.name, *ranges[i - 1], f"{rows[i - 1].name}: ")
+        site = [mjcf.site_xml("work_frame", translation(z=face), **WORK_SITE)] if i == 2 else []
+        links.append((None, mjcf.link_body(name, F, prims, mass, joint, site)))
+    base = Body("base", (*mjcf.geom_pairs(stand), *mjcf.chain(links)), gravcomp=False,
+                childclass=model)
+    return _model_xml(
+        model,
+        [f"{pos.description}.",
+         "World frame = the positioner's DH frame P0: z = the tilt axis, y = down (the",
+         f"floor is at y = {fmt(h)} m), x = the table's x at tilt 0. Body cradle turns",
+         "about z (joint1, tilt); body table is DH frame 1 (z = the turntable axis, up at",
+         "tilt 0) turned by joint2 (rotate); site work_frame = the table frame W (z = the",
+         "table normal, origin on the axis at the face). Metres, radians."],
+        classes, TABLE_MATERIALS, base,
+        [("base", "cradle"), ("base", "table"), ("cradle", "table")],
+        [(1, "tilt_axis", *ranges[0]), (2, "rotate_axis", *ranges[1])])
 
 
 def readme_tilt_rotate() -> str:
     pos = fdv8.make_tilt_rotate_positioner()
     o = fdv8.TILT_ROTATE_ORIGIN
-    lines = [f"| {n} | {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} | {np.rad2deg(v):g} |"
-             for n, lo, hi, v in zip(pos.joint_names, pos.lower, pos.upper, pos.max_speed)]
-    nl = "\n"
+    deg = np.rad2deg
+    table = markdown_table(("joint", "range deg", "speed deg/s"),
+                           [(n, span(deg(lo), deg(hi)), deg(v)) for n, lo, hi, v in
+                            zip(pos.joint_names, pos.lower, pos.upper, pos.max_speed)])
     return f"""<!-- {HEADER} -->
 # tilt_rotate_positioner
 
@@ -433,9 +320,7 @@ A two-axis (tilt + rotate) welding positioner, beyond the papers (paper 2 has a 
   the table normal, origin on the axis at the face, {fdv8.TILT_TABLE_HEIGHT * 1e3:g} mm above
   the tilt axis.
 
-| joint | range deg | speed deg/s |
-| --- | --- | --- |
-{nl.join(lines)}
+{table}
 
 ## Assumptions
 
@@ -452,40 +337,22 @@ def _disc_inertia() -> tuple[float, float, float]:
     return side, side, m * r ** 2 / 2
 
 
-def scene_xml(model: str, include: str, floor: str, camera: str) -> str:
+def scene_xml(model: str, floor: str, camera: str) -> str:
     """A Menagerie-style scene.xml: the model, a floor, a light and a camera."""
-    return f"""<!-- {HEADER} -->
-<mujoco model="{model} scene">
-  <include file="{include}"/>
-
-  <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-    <global azimuth="150" elevation="-20"/>
-  </visual>
-
-{SKY_AND_FLOOR_ASSETS}
-
-  <worldbody>
-    <light pos="0 0 4" dir="0 0 -1" directional="true"/>
-    {floor}
-    {camera}
-  </worldbody>
-</mujoco>
-"""
+    return mjcf.scene_xml(header=HEADER, model=model, floor=floor, camera=camera)
 
 
 def readme_fdv8() -> str:
     robot = fdv8.make_fdv8()
-    rows = []
-    for i, (row, lo, hi, v) in enumerate(zip(fdv8.robot_dh_rows(), robot.lower, robot.upper,
-                                             robot.max_speed), start=1):
-        rows.append(f"| link{i} / joint{i} / act{i} | {row.d * 1e3:g} | {row.a * 1e3:g} | "
-                    f"{np.rad2deg(row.alpha):g} | {np.rad2deg(row.theta_offset):g} | "
-                    f"{np.rad2deg(lo):g} .. {np.rad2deg(hi):g} | {np.rad2deg(v):g} | "
-                    f"{LINK_MASS[i - 1]:g} | {_joint_class(i)} |")
-    servo = [f"| {n} | {', '.join(map(str, j))} | {a:g} | {d:g} | {t:g} | {kp:g} | {kv:g} |"
-             for n, (j, a, d, t, kp, kv) in SERVO_CLASSES.items()]
-    nl = "\n"
+    deg = np.rad2deg
+    table = markdown_table(
+        ("body / joint / actuator", "d mm", "a mm", "alpha deg", "theta offset deg", "range deg",
+         "speed deg/s", "kg", "class"),
+        [(f"link{i} / joint{i} / act{i}", row.d * 1e3, row.a * 1e3, deg(row.alpha),
+          deg(row.theta_offset), span(deg(lo), deg(hi)), deg(v), LINK_MASS[i - 1],
+          _joint_class(i))
+         for i, (row, lo, hi, v) in enumerate(zip(fdv8.robot_dh_rows(), robot.lower, robot.upper,
+                                                  robot.max_speed), start=1)])
     return f"""<!-- {HEADER} -->
 # fdv8
 
@@ -510,17 +377,13 @@ assumption behind the numbers, is in `docs/fdv8.md` and the docstring of
 
 ## Table I to bodies
 
-| body / joint / actuator | d mm | a mm | alpha deg | theta offset deg | range deg | speed deg/s | kg | class |
-| --- | --- | --- | --- | --- | --- | --- | --- | --- |
-{nl.join(rows)}
+{table}
 
 Ranges and speeds: J1-J3 the FD-V8 figures, J4-J6 and all speeds assumed (see docs/fdv8.md).
 
 ## Servo and joint classes (assumed)
 
-| class | joints | armature kg m^2 | damping N m s/rad | torque N m | kp N m/rad | kv N m s/rad |
-| --- | --- | --- | --- | --- | --- | --- |
-{nl.join(servo)}
+{mjcf.servo_table(SERVO_CLASSES)}
 
 Gravity is compensated (`gravcomp`, `actuatorgravcomp`); the simulation adds an inverse-dynamics
 feed-forward (`mj_inverse`), so the gains only shape the response to disturbances.
@@ -579,14 +442,14 @@ def generate(out_dir: Path) -> list[Path]:
     files = {
         "fdv8/fdv8.xml": arm_xml(),
         "fdv8/scene.xml": scene_xml(
-            "fdv8", "fdv8.xml",
+            "fdv8",
             '<geom name="floor" size="0 0 0.05" type="plane" material="groundplane"/>',
             '<camera name="side" pos="1.0 -3.0 1.2" xyaxes="1 0 0 0 0.3 1" fovy="50"/>'),
         "fdv8/README.md": readme_fdv8(),
         "rotary_positioner/rotary_positioner.xml": positioner_xml(),
         # the floor plane at x = -h in P0: a plane's normal is its local z, turned to +x
         "rotary_positioner/scene.xml": scene_xml(
-            "rotary_positioner", "rotary_positioner.xml",
+            "rotary_positioner",
             f'<geom name="floor" pos="{fmt(-h)} 0 0" zaxis="1 0 0" size="0 0 0.05" '
             'type="plane" material="groundplane"/>',
             '<camera name="side" pos="0.5 -2.5 0.6" xyaxes="0 -1 0 0.3 0 1" fovy="50"/>'),
@@ -594,19 +457,13 @@ def generate(out_dir: Path) -> list[Path]:
         "tilt_rotate_positioner/tilt_rotate_positioner.xml": tilt_rotate_xml(),
         # the floor plane at y = +h in P0 (y is down): its normal, local z, turned to -y
         "tilt_rotate_positioner/scene.xml": scene_xml(
-            "tilt_rotate_positioner", "tilt_rotate_positioner.xml",
+            "tilt_rotate_positioner",
             f'<geom name="floor" pos="0 {fmt(fdv8.TILT_ROTATE_ORIGIN[2])} 0" zaxis="0 -1 0" '
             'size="0 0 0.05" type="plane" material="groundplane"/>',
             '<camera name="side" pos="0.5 -0.6 -2.5" xyaxes="1 0 0 0 -1 0" fovy="50"/>'),
         "tilt_rotate_positioner/README.md": readme_tilt_rotate(),
     }
-    paths = []
-    for name, text in files.items():
-        path = out_dir / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
-        paths.append(path)
-    return paths
+    return write_files(out_dir, files)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,14 +23,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:  # run from a checkout without installing
-    sys.path.insert(0, str(REPO))
+for _p in (REPO, REPO / "scripts"):
+    if str(_p) not in sys.path:  # run from a checkout without installing
+        sys.path.insert(0, str(_p))
+
+from modelgen import mjcf  # noqa: E402
+from modelgen.files import write_files  # noqa: E402
+from modelgen.fmt import fmt  # noqa: E402
+from modelgen.frames import rot_x, rot_z  # noqa: E402
+from modelgen.mjcf import Body, ServoClass, class_of_joint  # noqa: E402
+from modelgen.prims import VISUAL_INSET, Prim, box, cyl  # noqa: E402
+from modelgen.readme import markdown_table, span  # noqa: E402
 
 from dualweld_sim.robots import zhang2012  # noqa: E402
 from dualweld_sim.robots.arm import Arm  # noqa: E402
@@ -50,58 +58,6 @@ FLANGE_FACE = 0.09
 
 #: link masses in kg (assumptions: a 2 m-reach, ~50 kg-payload industrial arm, ~355 kg moving)
 LINK_MASS = (160.0, 90.0, 70.0, 25.0, 8.0, 1.5)
-
-
-@dataclass(frozen=True)
-class Prim:
-    """A solid primitive of a link, in the link (DH) frame, metres.
-
-    Cylinders and capsules are given by their axis end points ``a``, ``b`` and ``radius``; boxes
-    by ``a`` = centre and ``half`` = half sizes (axis-aligned with the link frame).
-    """
-
-    name: str | None
-    kind: str  # "cylinder" | "capsule" | "box"
-    a: tuple[float, float, float]
-    b: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    radius: float = 0.0
-    half: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    material: str = "body"
-
-    def volume(self) -> float:
-        if self.kind == "box":
-            return 8.0 * float(np.prod(self.half))
-        L = float(np.linalg.norm(np.subtract(self.b, self.a)))
-        v = np.pi * self.radius**2 * L
-        if self.kind == "capsule":
-            v += 4.0 / 3.0 * np.pi * self.radius**3
-        return v
-
-    def inertia(self, mass: float) -> tuple[np.ndarray, np.ndarray]:
-        """(centre (3,), inertia about the centre in the link frame (3, 3)) for a uniform solid."""
-        if self.kind == "box":
-            h2 = np.square(self.half)
-            return np.array(self.a), mass / 3.0 * np.diag([h2[1] + h2[2], h2[0] + h2[2],
-                                                           h2[0] + h2[1]])
-        a, b = np.array(self.a), np.array(self.b)
-        L = float(np.linalg.norm(b - a))
-        r = self.radius  # capsules approximated by their cylinder (their caps are small)
-        local = mass * np.diag([(3 * r**2 + L**2) / 12, (3 * r**2 + L**2) / 12, r**2 / 2])
-        z = (b - a) / L
-        x = np.cross(z, [1.0, 0.0, 0.0])
-        if np.linalg.norm(x) < 1e-9:
-            x = np.cross(z, [0.0, 1.0, 0.0])
-        x /= np.linalg.norm(x)
-        R = np.column_stack([x, np.cross(z, x), z])
-        return (a + b) / 2, R @ local @ R.T
-
-
-def cyl(name, a, b, r, material="body") -> Prim:
-    return Prim(name, "cylinder", tuple(a), tuple(b), radius=r, material=material)
-
-
-def box(name, centre, half, material="body") -> Prim:
-    return Prim(name, "box", tuple(centre), half=tuple(half), material=material)
 
 
 def pedestal_prims(height: float) -> list[Prim]:
@@ -139,111 +95,6 @@ LINK_PRIMS: tuple[list[Prim], ...] = (
 )
 
 
-#: visual-only pull-back (m) of a box face that lies flush with a cylinder end cap of its link
-#: (same plane, same outward normal, a common area): two coincident drawn surfaces z-fight, i.e.
-#: the depth test orders them at random per pixel and the render shows a flickering speckle of
-#: both colours (the turret box of link1 is as wide as its joint-2 motor drum). The box face
-#: moves back into the box, so the cap is drawn whole; 1 mm is invisible at the cameras'
-#: distances and ~30 depth steps. Collision geoms (hence masses, inertias, clearances) keep the
-#: flush faces.
-VISUAL_INSET = 0.001
-
-
-def _flush_cap_sides(box_prim: Prim, c: Prim) -> list[tuple[int, float]]:
-    """(axis k, side +-1) of each face of ``box_prim`` flush with an end cap of cylinder ``c``
-    whose disc overlaps the face over an area (the cylinder's axis along a link-frame axis)."""
-    a, b = np.array(c.a, dtype=float), np.array(c.b, dtype=float)
-    d = b - a
-    k = int(np.argmax(np.abs(d)))
-    if np.abs(np.delete(d, k)).max() > 1e-12:
-        return []  # a tilted cylinder: its caps are not parallel to a box face
-    centre, half = np.array(box_prim.a, dtype=float), np.array(box_prim.half, dtype=float)
-    i, j = (x for x in range(3) if x != k)
-    dist = np.hypot(max(abs(a[i] - centre[i]) - half[i], 0.0),
-                    max(abs(a[j] - centre[j]) - half[j], 0.0))
-    if dist >= c.radius - 1e-9:
-        return []  # the disc misses the face (or touches it along an edge)
-    out = []
-    for end, side in ((b, np.sign(d[k])), (a, -np.sign(d[k]))):
-        if abs(end[k] - (centre[k] + side * half[k])) < 1e-9:
-            out.append((k, float(side)))
-    return out
-
-
-def visual_prims(prims: list[Prim]) -> list[Prim]:
-    """The visual twins of one link's collision ``prims``: equal, but every box face flush with
-    a cylinder end cap of the link is pulled back by VISUAL_INSET (see there)."""
-    out = []
-    for p in prims:
-        if p.kind == "box":
-            sides = {s for c in prims if c.kind == "cylinder" for s in _flush_cap_sides(p, c)}
-            centre, half = np.array(p.a, dtype=float), np.array(p.half, dtype=float)
-            for k, side in sorted(sides):
-                half[k] -= VISUAL_INSET / 2
-                centre[k] -= side * VISUAL_INSET / 2
-            p = replace(p, a=tuple(centre), half=tuple(half))
-        out.append(p)
-    return out
-
-
-def link_geoms_xml(prims: list[Prim], indent: str) -> list[str]:
-    """One link's geoms: each collision primitive after its visual twin (visual_prims)."""
-    out = []
-    for p, v in zip(prims, visual_prims(prims)):
-        out += [geom_xml(v, "visual", indent), geom_xml(p, "collision", indent)]
-    return out
-
-
-def fmt(x: float) -> str:
-    """Shortest round-trip decimal for x, '0' for |x| < 1e-15, no trailing '.0'."""
-    x = float(x)
-    if abs(x) < 1e-15:
-        return "0"
-    s = repr(x)
-    return s[:-2] if s.endswith(".0") else s
-
-
-def fvec(v, digits: int | None = None) -> str:
-    """Space-separated fmt(); ``digits`` rounds first (shapes, not kinematics)."""
-    return " ".join(fmt(x if digits is None else round(float(x), digits)) for x in v)
-
-
-def gfmt(x: float) -> str:
-    """Six significant digits (derived physical quantities, not kinematics)."""
-    return f"{float(x):.6g}"
-
-
-def rot_x(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_z(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def mat2quat(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([s / 4, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s])
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.empty(4)
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = s / 4
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[0] < 0 else q
-
-
 def body_frames(arm: Arm) -> list[np.ndarray]:
     """Fixed 4x4 transform of each link body in its parent (link1 in the base frame).
 
@@ -260,41 +111,6 @@ def body_frames(arm: Arm) -> list[np.ndarray]:
     return out
 
 
-def pose_attrs(T: np.ndarray) -> str:
-    q = mat2quat(T[:3, :3])
-    attrs = f'pos="{fvec(T[:3, 3])}"'
-    if not np.allclose(q, [1, 0, 0, 0], atol=1e-15):
-        attrs += f' quat="{fvec(q)}"'
-    return attrs
-
-
-def geom_xml(p: Prim, cls: str, indent: str) -> str:
-    name = ""
-    if p.name is not None:
-        name = f'name="{p.name}{"_visual" if cls == "visual" else ""}" '
-    mat = f' material="{p.material}"' if cls == "visual" else ""
-    if p.kind == "box":
-        return (f'{indent}<geom {name}class="{cls}" type="box" pos="{fvec(p.a, 9)}" '
-                f'size="{fvec(p.half, 9)}"{mat}/>')
-    return (f'{indent}<geom {name}class="{cls}" type="{p.kind}" '
-            f'fromto="{fvec(p.a, 9)} {fvec(p.b, 9)}" size="{fmt(p.radius)}"{mat}/>')
-
-
-def link_inertial(prims: list[Prim], mass: float) -> str:
-    """<inertial> of a uniform-density link made of ``prims`` with total ``mass`` (kg)."""
-    vols = np.array([p.volume() for p in prims])
-    masses = mass * vols / vols.sum()
-    parts = [p.inertia(m) for p, m in zip(prims, masses)]
-    com = sum(m * c for m, (c, _) in zip(masses, parts)) / mass
-    I = np.zeros((3, 3))
-    for m, (c, Ic) in zip(masses, parts):
-        d = c - com
-        I += Ic + m * (d @ d * np.eye(3) - np.outer(d, d))
-    full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
-    return (f'<inertial pos="{" ".join(gfmt(x) for x in com)}" mass="{gfmt(mass)}" '
-            f'fullinertia="{" ".join(gfmt(x) for x in full)}"/>')
-
-
 # Joint and servo classes. Armature is the reflected rotor inertia (assumed rotor inertia times
 # gear ratio squared: ~1.3e-3 kg m^2 x 125^2 ~ 20 kg m^2 for axes 1-3, ~2e-4 x 100^2 = 2 kg m^2
 # for the wrist). Position gains give a ~10 Hz, critically damped servo on the effective joint
@@ -304,21 +120,21 @@ def link_inertial(prims: list[Prim], mass: float) -> str:
 # stays at ~0.65 carrying the welding cell's 37 kg pipe (M_ii up to ~8.4 kg m^2). With the
 # 0.002 s timestep the undamped frequency times dt stays below 0.16 (explicit-spring stability
 # needs < 2).
-SERVO_CLASSES = {
-    # name: (joints, armature kg m^2, damping N m s/rad, torque limit N m, kp N m/rad, kv N m s/rad)
-    "axis_big": ((1, 2), 20.0, 50.0, 8000.0, 5.0e5, 1.8e4),
-    "axis_elbow": ((3,), 20.0, 50.0, 6000.0, 2.5e5, 8.0e3),
-    "axis_wrist": ((4, 5, 6), 2.0, 5.0, 800.0, 1.2e4, 400.0),
-}
+SERVO_CLASSES = (
+    # name, joints, armature kg m^2, damping N m s/rad, torque limit N m, kp N m/rad, kv N m s/rad
+    ServoClass("axis_big", (1, 2), 20.0, 50.0, 8000.0, 5.0e5, 1.8e4),
+    ServoClass("axis_elbow", (3,), 20.0, 50.0, 6000.0, 2.5e5, 8.0e3),
+    ServoClass("axis_wrist", (4, 5, 6), 2.0, 5.0, 800.0, 1.2e4, 400.0),
+)
 #: home pose, degrees: upper arm raised 30 deg, forearm vertical, flange pointing down
 HOME_DEG = (0.0, -30.0, 30.0, 0.0, 0.0, 0.0)
+#: the arm's materials, name -> rgba
+MATERIALS = {"base": "0.25 0.25 0.27 1", "body": "0.93 0.55 0.10 1", "dark": "0.15 0.15 0.16 1"}
 
 
 def joint_class(i: int) -> str:
-    for name, (joints, *_rest) in SERVO_CLASSES.items():
-        if i in joints:
-            return name
-    raise ValueError(f"joint {i} has no servo class")
+    """The servo class of joint ``i`` (1-based)."""
+    return class_of_joint(SERVO_CLASSES, i)
 
 
 def arm_xml(arm: Arm, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
@@ -326,151 +142,59 @@ def arm_xml(arm: Arm, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
     if pedestal_height <= -PEDESTAL_TOP + 0.05:
         raise ValueError(f"pedestal_height {pedestal_height} m must exceed "
                          f"{-PEDESTAL_TOP + 0.05} m (the turret sits at z = {PEDESTAL_TOP} m)")
-    L: list[str] = []
-    add = L.append
-    add(f"<!-- {HEADER} -->")
-    add(f'<mujoco model="{MODEL_NAME}">')
-    add(f"  <!-- {arm.description}.")
-    add("       World frame = robot base frame R (Craig's frame 0, at the shoulder height); bodies")
-    add("       link1..link6 = DH frames 1..6; the flange site is DH frame 6 (at the wrist centre:")
-    add("       d6 = 0 in Table 1). Lengths in metres, angles in radians. See README.md. -->")
-    add('  <compiler angle="radian" autolimits="true"/>')
-    add('  <option integrator="implicitfast"/>')
-    add("")
-    add("  <default>")
-    add(f'    <default class="{MODEL_NAME}">')
-    add('      <geom contype="0" conaffinity="0"/>')
-    add("      <!-- gravity is compensated by the controller's model feed-forward (gravcomp on")
-    add("           the links), routed through the actuators so the torque limits apply to it -->")
-    add('      <joint axis="0 0 1" actuatorgravcomp="true"/>')
-    for name, (joints, arma, damp, tau, kp, kv) in SERVO_CLASSES.items():
-        add(f'      <default class="{name}">')
-        add(f"        <!-- joints {', '.join(map(str, joints))}: see the comment in "
-            "scripts/gen_models.py (SERVO_CLASSES) -->")
-        add(f'        <joint armature="{fmt(arma)}" damping="{fmt(damp)}" '
-            f'actuatorfrcrange="{fmt(-tau)} {fmt(tau)}"/>')
-        add(f'        <position kp="{fmt(kp)}" kv="{fmt(kv)}"/>')
-        add("      </default>")
-    add('      <default class="visual">')
-    add('        <geom contype="0" conaffinity="0" group="2"/>')
-    add("      </default>")
-    add('      <default class="collision">')
-    add('        <geom contype="1" conaffinity="1" group="3"/>')
-    add("      </default>")
-    add('      <site size="0.01" rgba="1 0 0 1" group="4"/>')
-    add("    </default>")
-    add("  </default>")
-    add("")
-    add("  <asset>")
-    add('    <material name="base" rgba="0.25 0.25 0.27 1"/>')
-    add('    <material name="body" rgba="0.93 0.55 0.10 1"/>')
-    add('    <material name="dark" rgba="0.15 0.15 0.16 1"/>')
-    add("  </asset>")
-    add("")
-    add("  <worldbody>")
-    add(f'    <body name="base" childclass="{MODEL_NAME}">')
-    add(f"      <!-- fixed pedestal: floor at z = {fmt(-pedestal_height)} m; the turret sits on "
-        f"it at z = {fmt(PEDESTAL_TOP)} m -->")
-    for p in pedestal_prims(pedestal_height):
-        add(geom_xml(p, "visual", "      "))
-        add(geom_xml(p, "collision", "      "))
-    frames = body_frames(arm)
     ranges = np.column_stack([arm.limits.lower, arm.limits.upper])
-    indent = "      "
-    for i, (F, prims) in enumerate(zip(frames, LINK_PRIMS), start=1):
+    links = []
+    for i, (F, prims) in enumerate(zip(body_frames(arm), LINK_PRIMS), start=1):
         row = arm.chain.rows[i - 1]
-        add(f"{indent}<!-- DH row {i}: alpha_{i - 1} = {np.rad2deg(row.alpha):g} deg, "
-            f"a_{i - 1} = {row.a * 1e3:g} mm, d_{i} = {row.d * 1e3:g} mm -->")
-        add(f'{indent}<body name="link{i}" {pose_attrs(F)} gravcomp="1">')
-        inner = indent + "  "
-        add(f"{inner}{link_inertial(prims, LINK_MASS[i - 1])}")
-        lo, hi = ranges[i - 1]
-        add(f'{inner}<joint name="joint{i}" class="{joint_class(i)}" range="{fmt(lo)} {fmt(hi)}"/>'
-            f"  <!-- {np.rad2deg(lo):g} .. {np.rad2deg(hi):g} deg -->")
-        for line in link_geoms_xml(prims, inner):
-            add(line)
-        if i == len(frames):
-            add(f'{inner}<site name="flange" {pose_attrs(arm.chain.T_flange)}/>')
-        indent = inner
-    for i in range(len(frames), 0, -1):
-        indent = indent[:-2]
-        add(f"{indent}</body>")
-    add("    </body>")
-    add("  </worldbody>")
-    add("")
-    add("  <contact>")
-    names = ["base"] + [f"link{i}" for i in range(1, arm.n + 1)]
-    for a, b in zip(names[:-1], names[1:]):
-        add(f'    <exclude body1="{a}" body2="{b}"/>')
-    add("  </contact>")
-    add("")
-    add("  <actuator>")
-    for i in range(1, arm.n + 1):
-        lo, hi = ranges[i - 1]
-        add(f'    <position name="act{i}" joint="joint{i}" class="{joint_class(i)}" '
-            f'ctrlrange="{fmt(lo)} {fmt(hi)}"/>')
-    add("  </actuator>")
-    add("")
-    home = fvec(np.deg2rad(HOME_DEG))
-    add("  <keyframe>")
-    add(f"    <!-- home: {', '.join(f'{x:g}' for x in HOME_DEG)} deg -->")
-    add(f'    <key name="home" qpos="{home}" ctrl="{home}"/>')
-    add("  </keyframe>")
-    add("</mujoco>")
-    return "\n".join(L) + "\n"
-
-
-#: the skybox, the checker floor texture and its material of every generated scene.xml
-SKY_AND_FLOOR_ASSETS = """  <asset>
-    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
-      height="3072"/>
-    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
-      rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
-    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5"
-      reflectance="0.2"/>
-  </asset>"""
+        flange = [mjcf.site_xml("flange", arm.chain.T_flange)] if i == arm.n else []
+        links.append((f"<!-- DH row {i}: alpha_{i - 1} = {np.rad2deg(row.alpha):g} deg, "
+                      f"a_{i - 1} = {row.a * 1e3:g} mm, d_{i} = {row.d * 1e3:g} mm -->",
+                      mjcf.link_body(f"link{i}", F, prims, LINK_MASS[i - 1],
+                                     mjcf.joint_xml(f"joint{i}", joint_class(i), *ranges[i - 1]),
+                                     flange)))
+    base = Body("base", (f"<!-- fixed pedestal: floor at z = {fmt(-pedestal_height)} m; the "
+                         f"turret sits on it at z = {fmt(PEDESTAL_TOP)} m -->",
+                         *mjcf.geom_pairs(pedestal_prims(pedestal_height)), *mjcf.chain(links)),
+                gravcomp=False, childclass=MODEL_NAME)
+    return mjcf.model_xml(
+        header=HEADER, model=MODEL_NAME,
+        description=[
+            f"{arm.description}.",
+            "World frame = robot base frame R (Craig's frame 0, at the shoulder height); bodies",
+            "link1..link6 = DH frames 1..6; the flange site is DH frame 6 (at the wrist centre:",
+            "d6 = 0 in Table 1). Lengths in metres, angles in radians. See README.md."],
+        classes=SERVO_CLASSES,
+        servo_note="see the comment in scripts/gen_models.py (SERVO_CLASSES)",
+        materials=MATERIALS, base=base,
+        excludes=mjcf.chain_excludes(["base"] + [f"link{i}" for i in range(1, arm.n + 1)]),
+        actuators=[(i, joint_class(i), *ranges[i - 1]) for i in range(1, arm.n + 1)],
+        keyframe=("home", f"home: {', '.join(f'{x:g}' for x in HOME_DEG)} deg",
+                  np.deg2rad(HOME_DEG)))
 
 
 def scene_xml(pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
     """scene.xml: the arm with a floor at z = -pedestal_height, lights and a camera."""
     z = -pedestal_height
-    return f"""<!-- {HEADER} -->
-<mujoco model="{MODEL_NAME} scene">
-  <include file="{MODEL_NAME}.xml"/>
-
-  <statistic center="0.8 0 {fmt(z / 2)}" extent="2.2"/>
-
-  <visual>
-    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
-    <rgba haze="0.15 0.25 0.35 1"/>
-    <global azimuth="150" elevation="-20"/>
-  </visual>
-
-{SKY_AND_FLOOR_ASSETS}
-
-  <worldbody>
-    <light pos="0 0 {fmt(z + 4.0)}" dir="0 0 -1" directional="true"/>
-    <geom name="floor" pos="0 0 {fmt(z)}" size="0 0 0.05" type="plane" material="groundplane"/>
-    <camera name="side" pos="1.0 -3.5 0.2" xyaxes="1 0 0 0 0.3 1" fovy="50"/>
-  </worldbody>
-</mujoco>
-"""
+    return mjcf.scene_xml(
+        header=HEADER, model=MODEL_NAME,
+        floor=f'<geom name="floor" pos="0 0 {fmt(z)}" size="0 0 0.05" type="plane" '
+              'material="groundplane"/>',
+        camera='<camera name="side" pos="1.0 -3.5 0.2" xyaxes="1 0 0 0 0.3 1" fovy="50"/>',
+        light_pos=f"0 0 {fmt(z + 4.0)}", statistic=f'center="0.8 0 {fmt(z / 2)}" extent="2.2"',
+        haze="0.15 0.25 0.35 1")
 
 
 def readme_md(arm: Arm, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> str:
     """README.md of the model folder: how Table 1 maps to the bodies, and the assumptions."""
-    rows = []
-    for i, (row, (lo, hi)) in enumerate(zip(arm.chain.rows, np.column_stack(
-            [arm.limits.lower, arm.limits.upper])), start=1):
-        rows.append(f"| link{i} / joint{i} / act{i} | {np.rad2deg(row.alpha):g} | "
-                    f"{row.a * 1e3:g} | {row.d * 1e3:g} | {np.rad2deg(lo):g} .. "
-                    f"{np.rad2deg(hi):g} | {np.rad2deg(arm.limits.max_speed[i - 1]):g} | "
-                    f"{LINK_MASS[i - 1]:g} | {joint_class(i)} |")
-    servo = []
-    for name, (joints, arma, damp, tau, kp, kv) in SERVO_CLASSES.items():
-        servo.append(f"| {name} | {', '.join(map(str, joints))} | {arma:g} | {damp:g} | "
-                     f"{tau:g} | {kp:g} | {kv:g} |")
-    nl = "\n"
+    deg = np.rad2deg
+    table = markdown_table(
+        ("body / joint / actuator", "alpha_(i-1) deg", "a_(i-1) mm", "d_i mm", "range deg",
+         "speed deg/s", "kg", "class"),
+        [(f"link{i} / joint{i} / act{i}", deg(row.alpha), row.a * 1e3, row.d * 1e3,
+          span(deg(lo), deg(hi)), deg(v), LINK_MASS[i - 1], joint_class(i))
+         for i, (row, lo, hi, v) in enumerate(zip(arm.chain.rows, arm.limits.lower,
+                                                  arm.limits.upper, arm.limits.max_speed),
+                                              start=1)])
     return f"""<!-- {HEADER} -->
 # zhang2012_arm
 
@@ -503,18 +227,14 @@ the committed files are what the generator writes. Regenerate with
 
 ## Table 1 to bodies
 
-| body / joint / actuator | alpha_(i-1) deg | a_(i-1) mm | d_i mm | range deg | speed deg/s | kg | class |
-| --- | --- | --- | --- | --- | --- | --- | --- |
-{nl.join(rows)}
+{table}
 
 Joint ranges and the actuators' `ctrlrange` are Table 1's working ranges. The maximum speeds
 (Table 1) are checked by the planner (Python), not enforced by MuJoCo. Masses are assumptions.
 
 ## Servo and joint classes
 
-| class | joints | armature kg m^2 | damping N m s/rad | torque N m | kp N m/rad | kv N m s/rad |
-| --- | --- | --- | --- | --- | --- | --- |
-{nl.join(servo)}
+{mjcf.servo_table(SERVO_CLASSES)}
 
 - `<position>` actuators `act1`..`act6`: a PD servo, force = kp (ctrl - q) - kv qdot. The gains
   give a ~10 Hz, critically damped servo on the effective inertia of the bare arm at the home
@@ -552,18 +272,11 @@ Joint ranges and the actuators' `ctrlrange` are Table 1's working ranges. The ma
 def generate(out: Path, pedestal_height: float = DEFAULT_PEDESTAL_HEIGHT) -> list[Path]:
     """Write the three files into ``out``; returns their paths."""
     arm = zhang2012.make_arm()
-    out.mkdir(parents=True, exist_ok=True)
-    files = {
+    return write_files(out, {
         f"{MODEL_NAME}.xml": arm_xml(arm, pedestal_height),
         "scene.xml": scene_xml(pedestal_height),
         "README.md": readme_md(arm, pedestal_height),
-    }
-    paths = []
-    for name, text in files.items():
-        path = out / name
-        path.write_text(text, encoding="utf-8")
-        paths.append(path)
-    return paths
+    })
 
 
 def main(argv: list[str] | None = None) -> int:
