@@ -187,10 +187,10 @@ def arm_xml() -> str:
                       f"{np.rad2deg(row.theta_offset):g} deg -->",
                       mjcf.link_body(f"link{i}", F, prims, LINK_MASS[i - 1], joint,
                                      tool if i == len(rows) else ())))
-    base = Body("base", (*mjcf.geom_pairs([cyl("base_drum", (0, 0, 0), (0, 0, 0.25), 0.2, "base"),
-                                           box("base_plate", (0, 0, 0.012), (0.3, 0.3, 0.012),
-                                               "base")]),
-                         *mjcf.chain(links)), gravcomp=False, childclass=model)
+    drum = [cyl("base_drum", (0, 0, 0), (0, 0, 0.25), 0.2, "base"),
+            box("base_plate", (0, 0, 0.012), (0.3, 0.3, 0.012), "base")]
+    base = Body("base", (*mjcf.geom_pairs(drum), *mjcf.chain(links)), gravcomp=False,
+                childclass=model)
     names = ["base"] + [f"link{i}" for i in range(1, 7)]
     return _model_xml(
         model,

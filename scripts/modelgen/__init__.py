@@ -8,7 +8,8 @@
 * :mod:`.mjcf`: MJCF in the MuJoCo Menagerie layout (compiler, option, default classes, asset,
   worldbody as a body tree, contact, actuator, keyframe; the scene.xml that includes a model);
 * :mod:`.urdf`: URDF links and joints of the same primitives;
-* :mod:`.files`: writing a folder of generated files.
+* :mod:`.readme`: Markdown tables of the model READMEs;
+* :mod:`.files`: writing a folder of generated files (and finding the stale ones).
 
 It lives beside the scripts, not in ``dualweld_sim``: the package builds its run-time models
 through ``mujoco.MjSpec`` (``robots.urdf_mjcf``, the cell builders) and never writes MJCF or URDF

@@ -56,7 +56,8 @@ def geom_xml(p: Prim, cls: str) -> str:
 
 
 def geom_pairs(prims: Sequence[Prim], visual: Sequence[Prim] | None = None) -> list[str]:
-    """Each collision primitive after its visual twin (``visual``, default: the same shape)."""
+    """Each collision primitive after its visual twin (``visual``, default: the same shape:
+    the fixed bases, whose only flush faces stand on the floor, and the positioners)."""
     out = []
     for p, v in zip(prims, prims if visual is None else visual):
         out += [geom_xml(v, "visual"), geom_xml(p, "collision")]
