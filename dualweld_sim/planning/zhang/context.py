@@ -1,0 +1,117 @@
+"""The scene quantities the pass's steps read, resolved once (``PassContext``).
+
+All poses in R1 (world), metres, radians; times in s.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ... import transforms as tf
+from ...robots.arm import Arm
+from ...scene import Scene
+from ...seams.base import SeamFrames, resample_arclength
+from ...seams.mitre import MitreOvalSeam
+from ..downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
+from ..timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_profile
+
+
+@dataclass(frozen=True)
+class WeldArc:
+    """Weld arc k of the seam, resampled for the weld profile: frames in work_frame (m) and
+    r2's flange targets (n, 4, 4) in R2, one per sample."""
+
+    k: int
+    frames: SeamFrames
+    targets: np.ndarray
+
+
+@dataclass(frozen=True)
+class PassContext:
+    """What the steps of ``plan_pass`` need of the scene and the arm.
+
+    dt s; vmax (6,) rad/s (the arm's joint speed limit); vm12, am12 (12,) rad/s, rad/s^2 the
+    limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
+    (4, 4) the torch tip and r1's flange while welding, T_E1_T1 flange -> tip, T_app
+    (n_app, 4, 4) r1's flange from lifted to the weld pose, all in R1; home1, home2 (6,) rad or
+    None as the scene gives them; arcs the weld arcs in the order welded.
+    """
+
+    dt: float
+    vmax: np.ndarray
+    vm12: np.ndarray
+    am12: np.ndarray
+    min_clearance: float
+    spot: WeldSpot
+    angles: TorchAngles
+    lift: float
+    T_R1_T1: np.ndarray
+    T_E1_T1: np.ndarray
+    T_weld1: np.ndarray
+    T_app: np.ndarray
+    home1: np.ndarray | None
+    home2: np.ndarray | None
+    arcs: tuple[WeldArc, ...]
+
+
+def seam_model(scene: Scene) -> MitreOvalSeam:
+    """The scene's oval mitre seam in work_frame."""
+    if scene.seam is not None:  # a seam from geometry: .arc(k) is piece k (seams/from_scene.py)
+        return scene.seam
+    return MitreOvalSeam(
+        name=f"mitre{scene.seam_index}", bend_radius=scene.pipe.bend_radius,
+        diameter=scene.pipe.diameter, mitre_angle=scene.pipe.mitre_angles[scene.seam_index - 1],
+        alpha=scene.seam_alpha)
+
+
+def _flange2_targets(scene: Scene, T_u: np.ndarray) -> np.ndarray:
+    """Eq. (10): R2 flange poses in R2 for work-frame poses T_u (N, 4, 4) in R1."""
+    return tf.inv(scene.T_R1_R2) @ T_u @ tf.inv(scene.T_T2_u) @ tf.inv(scene.T_E2_T2)
+
+
+def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
+    """The scene's weld arcs at constant travel speed with smooth ramps, sampled every dt (s),
+    with r2's flange targets that put each seam point at the spot, normal up."""
+    w = scene.weld
+    seam = seam_model(scene)
+    arcs = []
+    for k in w.arcs:
+        arc = seam.arc(k)
+        length = resample_arclength(arc, s_query=np.array([0.0, 1e9])).length
+        prof = weld_profile(length, w.speed, w.ramp, dt)
+        frames = resample_arclength(arc, s_query=prof.s)
+        arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames))))
+    return tuple(arcs)
+
+
+def approach_poses(scene: Scene, T_R1_T1: np.ndarray, dt: float) -> np.ndarray:
+    """r1's flange poses (n_app, 4, 4) in R1 lowering the torch tip T_R1_T1 along its axis from
+    ``lift`` above to the spot at the approach speed (smoothstep), sampled every dt (s)."""
+    w = scene.weld
+    lift_T = round_up(QUINTIC_PEAK_VEL * w.lift / scene.motion.approach_speed, dt)
+    n_app = int(round(lift_T / dt)) + 1
+    s_app = smoothstep5(np.linspace(0.0, 1.0, n_app))[0]
+    T_app = T_R1_T1 @ tf.make(p=np.stack([np.zeros(n_app), np.zeros(n_app),
+                                          -w.lift * (1.0 - s_app)], axis=-1))
+    return T_app @ tf.inv(scene.T_E1_T1)  # (n_app, 4, 4) flange poses, pre -> weld
+
+
+def pass_context(scene: Scene, arm: Arm) -> PassContext:
+    """Resolve ``scene`` for two copies of ``arm`` (r1 the torch, r2 the part)."""
+    dt = scene.motion.dt
+    w = scene.weld
+    vmax = arm.limits.max_speed
+    amax = scene.motion.max_accel
+    vtrans = vmax * scene.motion.transition_speed_fraction
+    spot = WeldSpot(position=w.spot, travel_yaw=w.travel_yaw)
+    angles = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll)
+    arcs = weld_arcs(scene, spot, dt)
+    T_R1_T1 = torch_pose(spot, angles)
+    return PassContext(
+        dt=dt, vmax=vmax, vm12=np.concatenate([vtrans, vtrans]),
+        am12=np.concatenate([amax, amax]), min_clearance=scene.limits.min_clearance,
+        spot=spot, angles=angles, lift=w.lift,
+        T_R1_T1=T_R1_T1, T_E1_T1=scene.T_E1_T1, T_weld1=T_R1_T1 @ tf.inv(scene.T_E1_T1),
+        T_app=approach_poses(scene, T_R1_T1, dt), home1=scene.home.get("r1"),
+        home2=scene.home.get("r2"), arcs=arcs)
