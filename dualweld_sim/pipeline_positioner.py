@@ -10,7 +10,8 @@ import mujoco
 import numpy as np
 
 from .checks.evaluate import PassData, evaluate, seam_errors
-from .kinematics import clik
+from .kinematics.clik.paper_law import paper_law
+from .kinematics.clik.results import ClikResult
 from .pipeline import (PartialPlan, RunResult, joints_table, render_video, simulate_pass,
                        stage_junit, write_failed_plan, write_junit)
 from .planning.positioner_pass import HelixPlan, helix_of, plan_helix_pass, workpiece_parts
@@ -43,9 +44,9 @@ def build_cell_model(scene: PositionerScene, parts: tuple | None = None
     return spec, spec.compile()
 
 
-def paper_law_errors(scene: PositionerScene, cell, q_start: np.ndarray) -> clik.ClikResult:
+def paper_law_errors(scene: PositionerScene, cell, q_start: np.ndarray) -> ClikResult:
     """Eq. (13) as published over the paper's helix timing (0 .. duration, constant speed)."""
-    return clik.paper_law(cell, q_start, helix_of(scene), kp=scene.paper_kp, dt=scene.paper_dt)
+    return paper_law(cell, q_start, helix_of(scene), kp=scene.paper_kp, dt=scene.paper_dt)
 
 
 def run_positioner(scene: PositionerScene, out_dir: Path, video: bool | None = None,
@@ -135,7 +136,7 @@ def run_positioner(scene: PositionerScene, out_dir: Path, video: bool | None = N
 
 
 def _plots(stage: StagedOutput, plan: HelixPlan, cell, scene: PositionerScene, geo_sim,
-           pd: PassData, paper: clik.ClikResult | None) -> None:
+           pd: PassData, paper: ClikResult | None) -> None:
     """The paper's Figs. 4-10: desired path, joint motion and speed, positioner rotation, path
     error (both laws, log scale); and the downhand deviation."""
     from .render.plots import plot_joints, plot_series, plot_tool_paths

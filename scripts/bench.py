@@ -186,7 +186,8 @@ def _mink_helix(cell, res, tol: float, max_iter: int = 60) -> dict:
     """
     import mink
 
-    from dualweld_sim.kinematics.clik import Helix, torch_axis_frame
+    from dualweld_sim.kinematics.clik.targets import torch_axis_frame
+    from dualweld_sim.seams.helix import Helix
     from dualweld_sim.sim.positioner_cell import JOINT_NAMES, build_model
 
     model = build_model()
@@ -269,18 +270,22 @@ def _mink_helix(cell, res, tol: float, max_iter: int = 60) -> dict:
 
 
 def bench_clik(quick: bool) -> dict:
-    from dualweld_sim.kinematics import clik
+    from dualweld_sim.kinematics.clik.options import OurLawOptions
+    from dualweld_sim.kinematics.clik.our_law import our_law
+    from dualweld_sim.kinematics.clik.paper_law import paper_law
+    from dualweld_sim.kinematics.clik.start import solve_start
     from dualweld_sim.robots import fdv8
+    from dualweld_sim.seams.helix import Helix
 
-    cell = fdv8.make_cell()
+    cell, helix = fdv8.make_cell(), Helix()
     out: dict = {}
     t0 = time.perf_counter()
-    q0 = clik.solve_start(cell)
+    q0 = solve_start(cell, helix)
     out["clik_start_s"] = time.perf_counter() - t0
     box: dict = {}
 
     def ours():
-        box["res"] = clik.our_law(cell, q0=q0)
+        box["res"] = our_law(cell, helix, q0=q0)
 
     r = timeit(ours, repeat=3 if quick else 5)
     res = box["res"]
@@ -295,14 +300,14 @@ def bench_clik(quick: bool) -> dict:
     out["clik_max_path_error_m"] = res.max_path_error
     # the extrapolated initial guesses must not change the law: same pass started from the
     # previous sample at every sample (3 Newton iterations each), untimed
-    plain = clik.our_law(cell, q0=q0, opts=clik.OurLawOptions(extrapolation=0))
+    plain = our_law(cell, helix, q0=q0, opts=OurLawOptions(extrapolation=0))
     out["clik_plain_start_mean_iterations"] = float(plain.iterations.mean())
     out["clik_q_gap_vs_plain_start_rad"] = float(np.abs(res.q - plain.q).max())
     assert out["clik_q_gap_vs_plain_start_rad"] < 1e-4, out["clik_q_gap_vs_plain_start_rad"]
     box2: dict = {}
 
     def paper():
-        box2["res"] = clik.paper_law(cell, q0)
+        box2["res"] = paper_law(cell, q0, helix)
 
     r = timeit(paper, repeat=1 if quick else 3, warmup=0)
     pres = box2["res"]
@@ -314,7 +319,7 @@ def bench_clik(quick: bool) -> dict:
     out["clik_error_ratio_vs_paper"] = res.max_path_error / pres.max_path_error
     out["clik_speedup_vs_mink"] = None
     try:
-        m = _mink_helix(cell, res, tol=clik.OurLawOptions().tol_pos)
+        m = _mink_helix(cell, res, tol=OurLawOptions().tol_pos)
         out.update(m)
         out["clik_speedup_vs_mink"] = m["mink_s"] / out["clik_helix_s"]
     except Exception as exc:

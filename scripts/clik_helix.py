@@ -19,8 +19,11 @@ import time
 
 import numpy as np
 
-from dualweld_sim.kinematics import clik
+from dualweld_sim.kinematics.clik.our_law import our_law
+from dualweld_sim.kinematics.clik.paper_law import Integrator, paper_law
+from dualweld_sim.kinematics.clik.start import solve_start
 from dualweld_sim.robots import fdv8
+from dualweld_sim.seams.helix import Helix
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,16 +38,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
 
-    cell = fdv8.make_cell()
+    cell, helix = fdv8.make_cell(), Helix()
     work, travel = np.deg2rad(args.work_angle_deg), np.deg2rad(args.travel_angle_deg)
     t0 = time.perf_counter()
-    q0 = clik.solve_start(cell, work_angle=work, travel_angle=travel)
+    q0 = solve_start(cell, helix, work_angle=work, travel_angle=travel)
     t_start = time.perf_counter() - t0
-    runs = [clik.our_law(cell, dt=args.dt_ours, q0=q0, work_angle=work, travel_angle=travel),
-            clik.paper_law(cell, q0, kp=args.kp, dt=args.dt_paper)]
+    runs = [our_law(cell, helix, dt=args.dt_ours, q0=q0, work_angle=work, travel_angle=travel),
+            paper_law(cell, q0, helix, kp=args.kp, dt=args.dt_paper)]
     if args.rk4:
-        runs.append(clik.paper_law(cell, q0, kp=args.kp, dt=args.dt_paper,
-                                   integrator=clik.Integrator.RK4))
+        runs.append(paper_law(cell, q0, helix, kp=args.kp, dt=args.dt_paper,
+                              integrator=Integrator.RK4))
     out = {
         "command": "python scripts/clik_helix.py " + " ".join(sys.argv[1:] if argv is None
                                                                else argv),

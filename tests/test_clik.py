@@ -4,10 +4,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dualweld_sim.kinematics import clik
+from dualweld_sim.kinematics.clik.chain import RedundantChain
+from dualweld_sim.kinematics.clik.converge import ClikNotConverged, converge
+from dualweld_sim.kinematics.clik.fast_step import fast_step, target_floats
+from dualweld_sim.kinematics.clik.follow import follow
+from dualweld_sim.kinematics.clik.newton import dls, newton_step
+from dualweld_sim.kinematics.clik.options import OurLawOptions
+from dualweld_sim.kinematics.clik.our_law import our_law
+from dualweld_sim.kinematics.clik.paper_law import paper_law
+from dualweld_sim.kinematics.clik.results import downhand_deviation
+from dualweld_sim.kinematics.clik.start import solve_start
+from dualweld_sim.kinematics.clik.targets import TaskTargets, helix_targets, torch_axis_frame
 from dualweld_sim.robots import fdv8
+from dualweld_sim.seams.base import resample_arclength
+from dualweld_sim.seams.helix import Helix
 
-HELIX = clik.Helix()
+HELIX = Helix()
 
 
 @pytest.fixture(scope="module")
@@ -17,17 +29,17 @@ def cell():
 
 @pytest.fixture(scope="module")
 def q0(cell):
-    return clik.solve_start(cell)
+    return solve_start(cell, HELIX)
 
 
 @pytest.fixture(scope="module")
 def ours(cell, q0):
-    return clik.our_law(cell, dt=0.01, q0=q0)
+    return our_law(cell, HELIX, dt=0.01, q0=q0)
 
 
 @pytest.fixture(scope="module")
 def paper(cell, q0):
-    return clik.paper_law(cell, q0, kp=100.0, dt=1e-3)
+    return paper_law(cell, q0, HELIX, kp=100.0, dt=1e-3)
 
 
 # --- the path and the set torch direction ------------------------------------------------------
@@ -47,17 +59,37 @@ def test_helix_is_eq14_and_its_frame_is_orthonormal():
     assert np.allclose(S[:, :, 1], np.c_[np.zeros_like(t), p[:, 1:]] / 0.3)
 
 
+def test_helix_is_a_seam_over_its_time():
+    u0, u1 = HELIX.u_range
+    assert (u0, u1, HELIX.name) == (0.0, 8.0, "helix")
+    u = np.linspace(u0, u1, 17)
+    assert np.array_equal(HELIX.point(u), HELIX.position(u))
+    assert np.array_equal(HELIX.normal(u), HELIX.seam_frame(u)[..., 1])
+    # arc length of eq. (14): duration * sqrt(feed^2 + (r omega)^2)
+    length = 8.0 * np.hypot(0.02, 0.3 * np.pi / 2)
+    fr = resample_arclength(HELIX, spacing=0.01)
+    assert abs(fr.length - length) < 1e-7  # the resampler measures chords of 20001 points
+    assert np.allclose(fr.n, HELIX.normal(fr.s / length * 8.0), atol=1e-9)
+
+
+@pytest.mark.parametrize("positioner", fdv8.POSITIONERS)
+def test_fdv8_cells_are_redundant_chains(positioner):
+    c = fdv8.make_cell(positioner=positioner)
+    assert isinstance(c, RedundantChain)
+    assert (c.n, c.n_robot) == (6 + (1 if positioner == "rotary_1axis" else 2), 6)
+
+
 def test_torch_axis_frame_angles():
     t = np.linspace(0.0, 8.0, 9)
     S = HELIX.seam_frame(t)
     tan, nrm, bn = S[..., 0], S[..., 1], S[..., 2]
-    F0 = clik.torch_axis_frame(HELIX, t)
+    F0 = torch_axis_frame(HELIX, t)
     assert np.allclose(F0[..., 2], -nrm)
     assert np.allclose(np.linalg.det(F0), 1.0)
     trav, work = np.deg2rad(12.0), np.deg2rad(7.0)
-    a = clik.torch_axis_frame(HELIX, t, travel_angle=trav)[..., 2]
+    a = torch_axis_frame(HELIX, t, travel_angle=trav)[..., 2]
     assert np.allclose(np.sum(a * tan, -1), np.sin(trav))  # positive travel: leans ahead
-    a = clik.torch_axis_frame(HELIX, t, work_angle=work)[..., 2]
+    a = torch_axis_frame(HELIX, t, work_angle=work)[..., 2]
     assert np.allclose(np.sum(a * bn, -1), -np.sin(work))
 
 
@@ -66,7 +98,7 @@ def test_start_is_on_the_path_downhand_and_in_range(cell, q0):
     T = cell.fk_tool_in_work(q0)
     assert np.linalg.norm(T[:3, 3] - HELIX.position(0.0)) < 1e-9
     assert np.allclose(T[:3, 2], [0.0, 0.0, -1.0], atol=1e-9)  # torch down the normal (0,0,1)
-    assert clik.downhand_deviation(cell, HELIX, np.array([0.0]), q0[None])[0] < 1e-6
+    assert downhand_deviation(cell, HELIX, np.array([0.0]), q0[None])[0] < 1e-6
     assert cell.in_range(q0)
 
 
@@ -89,7 +121,7 @@ def test_paper_law_error_is_of_the_papers_order(paper):
 
 
 def test_paper_law_error_is_first_order_in_the_step(cell, q0, paper):
-    coarse = clik.paper_law(cell, q0, kp=100.0, dt=2e-3)
+    coarse = paper_law(cell, q0, HELIX, kp=100.0, dt=2e-3)
     assert coarse.max_path_error / paper.max_path_error == pytest.approx(2.0, rel=0.05)
 
 
@@ -131,7 +163,7 @@ def test_our_law_null_space_motion_is_smooth(ours):
 
 def test_our_law_with_work_and_travel_angles(cell):
     work, travel = np.deg2rad(10.0), np.deg2rad(-15.0)
-    res = clik.our_law(cell, dt=0.02, work_angle=work, travel_angle=travel)
+    res = our_law(cell, HELIX, dt=0.02, work_angle=work, travel_angle=travel)
     assert res.max_path_error <= 1e-6
     assert np.rad2deg(res.max_axis_error) <= 0.01
     assert np.rad2deg(res.max_downhand_deviation) <= 0.5
@@ -139,7 +171,7 @@ def test_our_law_with_work_and_travel_angles(cell):
 
 
 def test_newton_error_decreases_every_iteration_and_iterations_are_bounded(ours):
-    opts = clik.OurLawOptions()
+    opts = OurLawOptions()
     assert ours.iterations.max() <= 5 < opts.max_iter
     for row in ours.residuals:
         r = row[~np.isnan(row)]
@@ -148,7 +180,7 @@ def test_newton_error_decreases_every_iteration_and_iterations_are_bounded(ours)
 
 
 def test_step_independence(cell, q0, ours):
-    coarse = clik.our_law(cell, dt=0.025, q0=q0)
+    coarse = our_law(cell, HELIX, dt=0.025, q0=q0)
     assert ours.max_path_error <= 1e-6 and coarse.max_path_error <= 1e-6
     # the null-space motion is a velocity, so the joint paths agree too (common times)
     assert np.allclose(coarse.t[::2], ours.t[::5])
@@ -156,8 +188,8 @@ def test_step_independence(cell, q0, ours):
 
 
 def test_non_convergence_raises_with_evidence(cell, q0):
-    with pytest.raises(clik.ClikNotConverged, match="did not converge") as info:
-        clik.our_law(cell, dt=0.01, q0=q0, opts=clik.OurLawOptions(max_iter=1))
+    with pytest.raises(ClikNotConverged, match="did not converge") as info:
+        our_law(cell, HELIX, dt=0.01, q0=q0, opts=OurLawOptions(max_iter=1))
     exc = info.value
     assert exc.sample == 1 and exc.t == pytest.approx(0.01)
     assert exc.best_q.shape == (7,) and exc.residual > 1e-9
@@ -166,13 +198,13 @@ def test_non_convergence_raises_with_evidence(cell, q0):
 
 
 def test_adaptive_damping_only_near_singularity():
-    opts = clik.OurLawOptions()
+    opts = OurLawOptions()
     rng = np.random.default_rng(0)
     J = rng.normal(size=(5, 7))
-    assert np.allclose(clik._dls(J, opts), np.linalg.pinv(J))  # well conditioned: no damping
+    assert np.allclose(dls(J, opts), np.linalg.pinv(J))  # well conditioned: no damping
     Js = J.copy()
     Js[4] = Js[3]  # rank 4
-    P = clik._dls(Js, opts)
+    P = dls(Js, opts)
     assert np.all(np.isfinite(P))
     assert np.abs(P).max() < 1.0 / opts.lambda_max  # bounded by the damping
 
@@ -210,14 +242,14 @@ def _near_targets(c, q, rng, n_w=None):
     if n_w is None:
         n_w = rng.normal(size=3)
         n_w /= np.linalg.norm(n_w)
-    return clik._Targets(p=T[:3, 3] + 0.02 * rng.normal(size=3), F=F, n=np.asarray(n_w))
+    return TaskTargets(p=T[:3, 3] + 0.02 * rng.normal(size=3), F=F, n=np.asarray(n_w))
 
 
 def test_fast_step_matches_the_svd_reference(any_cell):
     """_fast_step (floats, Cholesky, closed-form secondary) vs _newton_step (numpy, SVD), with
     and without the null-space displacement, wherever the 5-D task is undamped; the 2-axis
     cell also with the seam normal along the turntable axis (secondary task damped)."""
-    c, opts = any_cell, clik.OurLawOptions()
+    c, opts = any_cell, OurLawOptions()
     rng = np.random.default_rng(12)
     compared = damped = 0
     for i in range(300):
@@ -226,12 +258,12 @@ def test_fast_step_matches_the_svd_reference(any_cell):
         tg = _near_targets(c, q, rng, n_w)
         null = 0.01 * rng.normal(size=c.n)
         for nv in (None, null):
-            fast = clik._fast_step(c, c.pose_one(q), clik._target_floats(tg), opts,
-                                   None if nv is None else nv.tolist())
+            fast = fast_step(c, c.pose_one(q), target_floats(tg), opts,
+                             None if nv is None else nv.tolist())
             if fast is None:
                 damped += 1
                 continue
-            ref = clik._newton_step(c, q, tg, opts, nv, 1.0).dq
+            ref = newton_step(c, q, tg, opts, nv, 1.0).dq
             assert np.abs(np.array(fast) - ref).max() < 1e-12 * max(1.0, np.abs(ref).max())
             compared += 1
     assert compared > 400 and damped > 0
@@ -239,15 +271,15 @@ def test_fast_step_matches_the_svd_reference(any_cell):
 
 def test_damped_samples_take_the_svd_path():
     c = fdv8.make_cell()
-    opts = clik.OurLawOptions(sigma_min=10.0)  # every configuration "near singular"
+    opts = OurLawOptions(sigma_min=10.0)  # every configuration "near singular"
     rng = np.random.default_rng(13)
     q = rng.uniform(c.lower, c.upper) * 0.5
     tg = _near_targets(c, q, rng)
-    assert clik._fast_step(c, c.pose_one(q), clik._target_floats(tg), opts, None) is None
-    qc, it, hist = clik._converge(c, q, tg, opts, None, 0.0, 0.0, 0)
+    assert fast_step(c, c.pose_one(q), target_floats(tg), opts, None) is None
+    qc, it, hist = converge(c, q, tg, opts, None, 0.0, 0.0, 0)
     qr = q  # the same iterations on the reference step alone
     for _ in range(it):
-        qr = qr + clik._newton_step(c, qr, tg, opts, None, 0.0).dq
+        qr = qr + newton_step(c, qr, tg, opts, None, 0.0).dq
     assert np.abs(qc - qr).max() < 1e-12
     assert hist[-1] < opts.tol_pos
 
@@ -255,7 +287,7 @@ def test_damped_samples_take_the_svd_path():
 def test_extrapolated_guesses_keep_the_law(cell, q0, ours):
     """Prediction from the last converged samples: one Newton step per sample, same law as
     starting each sample from the previous one (3 iterations), to the step's discretisation."""
-    plain = clik.our_law(cell, dt=0.01, q0=q0, opts=clik.OurLawOptions(extrapolation=0))
+    plain = our_law(cell, HELIX, dt=0.01, q0=q0, opts=OurLawOptions(extrapolation=0))
     assert np.all(plain.iterations[1:] == 3)
     assert np.all(ours.iterations[3:] == 1) and ours.iterations.max() <= 3
     assert np.abs(ours.q - plain.q).max() < 5e-5
@@ -265,7 +297,7 @@ def test_extrapolated_guesses_keep_the_law(cell, q0, ours):
 
 def test_follow_stands_still_in_a_dwell(cell, q0):
     tau = np.r_[np.arange(11) * 0.01, np.full(5, 0.1)]
-    res = clik.follow(cell, clik.helix_targets(HELIX, tau), q0, dt=0.01)
+    res = follow(cell, helix_targets(HELIX, tau), q0, dt=0.01)
     assert res.failure is None
     assert np.all(res.iterations[11:] == 0)
     assert np.all(res.q[11:] == res.q[10])

@@ -15,7 +15,8 @@ from dualweld_sim import scene as scene_mod
 from dualweld_sim.checks.geometry import geom_groups, model_categories
 from dualweld_sim.cli import main
 from dualweld_sim.errors import InputError
-from dualweld_sim.kinematics import clik
+from dualweld_sim.kinematics.clik.results import downhand_deviation
+from dualweld_sim.kinematics.clik.targets import torch_axis_frame
 from dualweld_sim.planning.positioner_pass import helix_of, plan_helix_pass
 from dualweld_sim.planning.timing import quintic_move
 from dualweld_sim.robots import fdv8
@@ -95,10 +96,10 @@ def test_plan_meets_the_issue_targets(plan, cell, scene):
     T = cell.fk_tool_in_work(q)
     err = np.linalg.norm(T[:, :3, 3] - plan.seam_p[plan.weld_index[w]], axis=1)
     assert err.max() <= 1e-6
-    a_set = clik.torch_axis_frame(helix, plan.seam_tau[plan.weld_index[w]])[..., 2]
+    a_set = torch_axis_frame(helix, plan.seam_tau[plan.weld_index[w]])[..., 2]
     axis_err = np.rad2deg(np.arccos(np.clip(np.sum(T[:, :3, 2] * a_set, axis=1), -1, 1)))
     assert axis_err.max() <= 0.01
-    down = clik.downhand_deviation(cell, helix, plan.seam_tau[plan.weld_index[w]], q)
+    down = downhand_deviation(cell, helix, plan.seam_tau[plan.weld_index[w]], q)
     assert np.rad2deg(down.max()) <= 0.5
     assert np.all(cell.in_range(plan.q))
     qd = np.gradient(plan.q, scene.dt, axis=0)

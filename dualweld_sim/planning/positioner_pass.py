@@ -15,10 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import IKFailed
-from ..kinematics import clik
+from ..kinematics.clik.follow import follow
+from ..kinematics.clik.options import OurLawOptions
+from ..kinematics.clik.start import START_SEEDS, solve_start_at
+from ..kinematics.clik.targets import TaskTargets, helix_targets, seam_targets, torch_frame
 from ..robots.fdv8 import RedundantCell
 from ..scene_positioner import PositionerScene
 from ..seams.base import resample_arclength
+from ..seams.helix import Helix
 from .timing import quintic_duration, quintic_move, round_up, weld_profile
 from .zhang_pass import PlanFailure, Segment
 
@@ -55,17 +59,17 @@ class HelixPlan:
         return self.t[self.weld_index >= 0]
 
 
-def helix_of(scene: PositionerScene) -> clik.Helix:
+def helix_of(scene: PositionerScene) -> Helix:
     h = scene.helix
-    return clik.Helix(radius=h.radius, omega=h.omega, feed=h.feed, x0=h.x0, duration=h.duration)
+    return Helix(radius=h.radius, omega=h.omega, feed=h.feed, x0=h.x0, duration=h.duration)
 
 
-def options(scene: PositionerScene) -> clik.OurLawOptions:
-    return clik.OurLawOptions(tol_pos=scene.tol_pos, tol_axis=scene.tol_axis)
+def options(scene: PositionerScene) -> OurLawOptions:
+    return OurLawOptions(tol_pos=scene.tol_pos, tol_axis=scene.tol_axis)
 
 
 def seam_torch_frame(tangent: np.ndarray, normal: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """The set torch frame F (3, 3) (columns u1, u2, axis; see clik.torch_frame) in the seam
+    """The set torch frame F (3, 3) (columns u1, u2, axis; see targets.torch_frame) in the seam
     frame (x = tangent, y = n x t, z = normal) as a 4x4 whose z column is the axis: the same at
     every sample, since the set angles are fixed relative to the seam frame."""
     R_S = np.column_stack([tangent, np.cross(normal, tangent), normal])
@@ -74,15 +78,15 @@ def seam_torch_frame(tangent: np.ndarray, normal: np.ndarray, F: np.ndarray) -> 
     return T
 
 
-def _lifted(targets: clik.TaskTargets, lift: np.ndarray) -> clik.TaskTargets:
+def _lifted(targets: TaskTargets, lift: np.ndarray) -> TaskTargets:
     """Targets moved back along the torch axis by ``lift`` (N,) m."""
     a = targets.F[..., 2]
-    return clik.TaskTargets(p=targets.p - lift[:, None] * a, F=targets.F, n=targets.n)
+    return TaskTargets(p=targets.p - lift[:, None] * a, F=targets.F, n=targets.n)
 
 
-def _repeat(tg: clik.TaskTargets, k: int) -> clik.TaskTargets:
-    return clik.TaskTargets(p=np.repeat(tg.p, k, 0), F=np.repeat(tg.F, k, 0),
-                            n=np.repeat(tg.n, k, 0))
+def _repeat(tg: TaskTargets, k: int) -> TaskTargets:
+    return TaskTargets(p=np.repeat(tg.p, k, 0), F=np.repeat(tg.F, k, 0),
+                       n=np.repeat(tg.n, k, 0))
 
 
 def workpiece_parts(scene: PositionerScene) -> tuple:
@@ -116,13 +120,13 @@ def _weld_targets(scene: PositionerScene, dt: float, work: float, travel: float,
         prof = weld_profile(speed * helix.duration, speed, scene.ramp, dt)
         tau = prof.s / speed
         S = helix.seam_frame(tau)
-        return (clik.helix_targets(helix, tau, work, travel), tau, helix.position(tau),
+        return (helix_targets(helix, tau, work, travel), tau, helix.position(tau),
                 S[..., 0], S[..., 1])
     seam = geometry_seam(scene, parts)
     length = resample_arclength(seam, s_query=np.array([0.0, 1e9])).length
     prof = weld_profile(length, scene.seam.speed, scene.ramp, dt)
     fr = resample_arclength(seam, s_query=prof.s)
-    return (clik.seam_targets(fr.p, fr.t, fr.n, work, travel), prof.s / scene.seam.speed,
+    return (seam_targets(fr.p, fr.t, fr.n, work, travel), prof.s / scene.seam.speed,
             fr.p, fr.t, fr.n)
 
 
@@ -182,17 +186,16 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
                          q_start=np.zeros(cell.n) if q_start is None else q_start,
                          failure=PlanFailure(0.0, segment, "reach", ROBOT, detail))
 
-    start_tg = clik.TaskTargets(*(x[:1] for x in weld_tg))
-    end_tg = clik.TaskTargets(*(x[-1:] for x in weld_tg))
-    seeds = clik.START_SEEDS
+    start_tg = TaskTargets(*(x[:1] for x in weld_tg))
+    end_tg = TaskTargets(*(x[-1:] for x in weld_tg))
+    seeds = START_SEEDS
     if cell.positioner.n > 1:  # seed the positioner with its downhand angles
         seeds = tuple(np.concatenate([s[:cell.robot.n], x]) for x in
                       downhand_positioner_angles(cell, start_tg.p[0], start_tg.n[0])[:2]
-                      for s in clik.START_SEEDS)
+                      for s in START_SEEDS)
     try:
-        q_start = clik.solve_start_at(cell, clik.TaskTargets(start_tg.p[0], start_tg.F[0],
-                                                             start_tg.n[0]), opts=opts,
-                                      seeds=seeds)
+        q_start = solve_start_at(cell, TaskTargets(start_tg.p[0], start_tg.F[0],
+                                                   start_tg.n[0]), opts=opts, seeds=seeds)
     except IKFailed as exc:
         return failed("weld", f"no configuration on the seam start: {exc}")
 
@@ -203,8 +206,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
 
     # solve from the weld start backwards up the approach (so it ends on q_start's branch),
     # then the approach forwards from its top, the weld and the retract
-    up = clik.follow(cell, clik.TaskTargets(*(x[::-1] for x in approach_tg)), q_start, dt,
-                     opts=opts)
+    up = follow(cell, TaskTargets(*(x[::-1] for x in approach_tg)), q_start, dt, opts=opts)
     if up.failure is not None:
         return failed("approach", str(up.failure), q_start=q_start)
     q_pre = up.q[-1]
@@ -218,7 +220,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     for name, welding, tg in (("approach", False, approach_tg), ("weld", True, weld_tg),
                               ("retract", False, retract_tg)):
         q_from = pieces[-1][2][-1]
-        res = clik.follow(cell, tg, q_from, dt, t0=t_now, opts=opts)
+        res = follow(cell, tg, q_from, dt, t0=t_now, opts=opts)
         if res.failure is None and not np.all(cell.in_range(res.q)):
             k = int(np.argmin(cell.in_range(res.q)))
             pieces.append((name, welding, res.q[:k], res.iterations[:k]))

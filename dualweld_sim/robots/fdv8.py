@@ -377,6 +377,11 @@ class RedundantCell:
         return self.robot.n + self.positioner.n
 
     @property
+    def n_robot(self) -> int:
+        """Number of robot joints: the first entries of q."""
+        return self.robot.n
+
+    @property
     def joint_names(self) -> tuple[str, ...]:
         return self.robot.joint_names + self.positioner.joint_names
 
