@@ -87,10 +87,10 @@ class PositionerCell:
         metrics["max_path_error_m"] = float(dev_p.max())
         paper = None
         if task.compare_paper_law and task.seam is None:
-            from ...kinematics import clik
+            from ...kinematics.clik.paper_law import paper_law
 
             t0 = time.perf_counter()
-            paper = clik.paper_law(cell, plan.detail.q_start, helix_of(task), kp=task.paper_kp,
+            paper = paper_law(cell, plan.detail.q_start, helix_of(task), kp=task.paper_kp,
                                    dt=task.paper_dt)
             timings["paper_law_s"] = time.perf_counter() - t0
             say(f"eq. (13) at {task.paper_dt * 1e3:g} ms, Kp = {task.paper_kp:g}: max path "
