@@ -40,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog="dualweld", description="Coordinated robotic arc-welding simulation")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--version", action="version", version=f"dualweld {_version()}",
+                        help="print the installed version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for modname in _SUBCOMMANDS:
         try:
@@ -50,6 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         mod.add_parser(sub)
     return parser
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
 
 
 def main(argv: list[str] | None = None) -> int:

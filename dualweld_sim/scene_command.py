@@ -11,6 +11,8 @@ import sys
 
 import numpy as np
 
+from . import scene_list_command
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("scene", help="inspect scene files",
@@ -22,6 +24,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("scene", help="scene TOML file")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=check)
+    scene_list_command.add_parser(sub)
     p.set_defaults(func=lambda args: (p.print_help(sys.stderr), 2)[1])
 
 

@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
+from .. import resources
 from ..errors import InputError
 from .arm import Arm, JointLimits
 from . import zhang2012
@@ -12,15 +12,12 @@ _REGISTRY: dict[str, Callable[[], Arm]] = {
     "zhang2012_arm": zhang2012.make_arm,
 }
 
-#: the repository's models/ folder; URDF robots are models/<folder>/<file>.urdf
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-
-
 def _urdf_robot(name: str, folder: str, file: str) -> Callable[[], Arm]:
-    """Factory of a URDF robot (robots.urdf.load_robot; yourdfpy is imported on first use)."""
+    """Factory of a bundled URDF robot, models/<folder>/<file>.urdf (robots.urdf.load_robot;
+    yourdfpy is imported on first use)."""
     def make():
         from .urdf import load_robot
-        return load_robot(MODELS_DIR / folder / f"{file}.urdf", name=name)
+        return load_robot(resources.model_file(f"{folder}/{file}.urdf"), name=name)
     return make
 
 

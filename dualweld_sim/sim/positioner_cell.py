@@ -15,20 +15,20 @@ Names, which other modules read: joints ``fdv8/joint1``..``fdv8/joint6``,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from .. import resources
 from ..errors import InputError
 from ..robots import fdv8
 from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
 from .simulate import add_penetration_sensor
 
-MODELS = Path(__file__).resolve().parents[2] / "models"
-ARM_MJCF = MODELS / "fdv8" / "fdv8.xml"
-POSITIONER_MJCF = MODELS / "rotary_positioner" / "rotary_positioner.xml"
-TILT_ROTATE_MJCF = MODELS / "tilt_rotate_positioner" / "tilt_rotate_positioner.xml"
+#: the generated models, bundled files under models/ (see resources.model_file)
+ARM_MODEL = "fdv8/fdv8.xml"
+POSITIONER_MODEL = "rotary_positioner/rotary_positioner.xml"
+TILT_ROTATE_MODEL = "tilt_rotate_positioner/tilt_rotate_positioner.xml"
 #: clearance reporting distance (m), as in the bent-pipe cell (see sim/zhang_cell.py)
 CLEARANCE_MARGIN = 0.05
 STEEL_DENSITY = 7850.0  # kg/m^3
@@ -165,9 +165,8 @@ def _add_lights_cameras(spec: mujoco.MjSpec, cell: PositionerCellSpec) -> None:
 
 def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec:
     """The cell as an editable ``MjSpec``."""
-    for path in (ARM_MJCF, POSITIONER_MJCF, TILT_ROTATE_MJCF):
-        if not path.is_file():
-            raise InputError(f"model {path} not found; generate it with scripts/gen_fdv8.py")
+    arm_mjcf, positioner_mjcf, tilt_rotate_mjcf = (
+        resources.model_file(rel) for rel in (ARM_MODEL, POSITIONER_MODEL, TILT_ROTATE_MODEL))
     spec = mujoco.MjSpec()
     spec.modelname = "my2019_positioner_cell"
     spec.compiler.degree = False
@@ -176,12 +175,12 @@ def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec
     spec.option.gravity = [0.0, 0.0, -9.81]
     add_floor_and_sky(spec, 0.0)
 
-    spec.attach(mujoco.MjSpec.from_file(str(ARM_MJCF)), prefix="fdv8/",
+    spec.attach(mujoco.MjSpec.from_file(str(arm_mjcf)), prefix="fdv8/",
                 frame=spec.worldbody.add_frame())
     if cell.positioner == "tilt_rotate_2axis":
-        T0, path = fdv8.tilt_rotate_base_pose(), TILT_ROTATE_MJCF
+        T0, path = fdv8.tilt_rotate_base_pose(), tilt_rotate_mjcf
     elif cell.positioner == "rotary_1axis":
-        T0, path = fdv8.positioner_base_pose(), POSITIONER_MJCF
+        T0, path = fdv8.positioner_base_pose(), positioner_mjcf
     else:
         raise InputError(f"unknown positioner {cell.positioner!r}; available: "
                          f"{', '.join(fdv8.POSITIONERS)}")

@@ -32,14 +32,15 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from .. import resources
 from .. import transforms as tf
 from ..errors import InputError
 from ..transforms import checked_rigid
 from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
 from .simulate import add_penetration_sensor
 
-#: the generated single-arm model (scripts/gen_models.py)
-ARM_MJCF = Path(__file__).resolve().parents[2] / "models" / "zhang2012_arm" / "zhang2012_arm.xml"
+#: the generated single-arm model, a bundled file under models/ (see resources.model_file)
+ARM_MODEL = "zhang2012_arm/zhang2012_arm.xml"
 #: clearance reporting distance, metres: mj_collision reports every pair of collision geoms closer
 #: than this (contact.dist in [0, CLEARANCE_MARGIN) is the clearance) without making it a
 #: constraint. MuJoCo >= 3.10 (this is 4.x) sums the two geoms' margins and gaps: a contact is
@@ -256,9 +257,12 @@ def paper_cell(pipe: BentPipe | None = None) -> ZhangCellSpec:
 
 def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None) -> mujoco.MjSpec:
     """The cell as an editable ``MjSpec`` (compile it, or change it first)."""
-    path = ARM_MJCF if arm_mjcf is None else Path(arm_mjcf)
-    if not path.is_file():
-        raise InputError(f"arm model {path} not found; generate it with scripts/gen_models.py")
+    if arm_mjcf is None:
+        path = resources.model_file(ARM_MODEL)
+    else:
+        path = Path(arm_mjcf)
+        if not path.is_file():
+            raise InputError(f"arm model {path} not found")
     spec = mujoco.MjSpec()
     spec.modelname = "zhang2012_cell"
     spec.compiler.degree = False
