@@ -15,22 +15,29 @@ from .scenefile.envelope import SCHEMA as ENVELOPE_SCHEMA
 from .scenefile.envelope import read_cell_name, read_envelope
 from .scenefile.reader import SceneReader, parse_toml, read_scene_text
 
-#: the bundled scenes' folder (the repository's scenes/)
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
-DEFAULT_SCENE = SCENES_DIR / "zhang2012_seam2.toml"
-
-
 def locate(path: str | Path | None) -> Path:
-    """The scene file: ``path`` as given, else a bundled scene of that name
-    (``zhang2012_seam1``), else the default scene when ``path`` is None."""
+    """The scene file: ``path`` as given, else the bundled scene of that name
+    (``zhang2012_seam1``); the default scene (Zhang & Ouyang seam 2) when ``path`` is None.
+    A bare name that is neither is refused with the nearest bundled names."""
+    from . import resources
+
     if path is None:
-        return DEFAULT_SCENE
+        return resources.default_scene()
     p = Path(path)
-    if not p.exists() and p.suffix == "" and len(p.parts) == 1:
-        bundled = SCENES_DIR / f"{p.name}.toml"
-        if bundled.is_file():
-            return bundled
-    return p
+    if p.exists() or p.suffix or len(p.parts) != 1:
+        return p
+    bundled = resources.bundled_scene(p.name)
+    if bundled is not None:
+        return bundled
+    import difflib
+
+    from .errors import InputError
+
+    names = [b.name for b in resources.bundled_scenes()]
+    near = difflib.get_close_matches(p.name, names, n=3)
+    hint = f"; did you mean {', '.join(near)}?" if near else ""
+    raise InputError(f"scene {p.name!r}: no such file, nor a bundled scene{hint} "
+                     "(dualweld scene list shows them)")
 
 
 def schema(kind: cells.CellKind) -> dict[str, set[str]]:
