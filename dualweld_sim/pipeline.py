@@ -22,7 +22,7 @@ from . import cells
 from .checks.evaluate import PassData, evaluate
 from .checks.geometry import evaluate_samples, geom_groups, pair_category
 from .planning.plan import Plan
-from .report.outputs import OutputChoice, RunRecord, write_failed_plan, write_run
+from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
 from .report.summary import build_report
 from .sim.simulate import joint_qpos_index, simulate
 

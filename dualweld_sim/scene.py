@@ -56,7 +56,7 @@ def read(path: str | Path | None = None) -> tuple[cells.CellKind, Any]:
     r.schema = schema(kind)
     r.check_keys("", r.data)
     n_accel, accel_default = kind.accelerations(r)
-    env = read_envelope(r, kind.name, n_accel, accel_default)
+    env = read_envelope(r, n_accel, accel_default)
     rd = kind.read(r, env)
     r.raise_missing()
     return kind, rd

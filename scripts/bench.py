@@ -189,7 +189,7 @@ def _mink_helix(cell, res, tol: float, max_iter: int = 60) -> dict:
 
     from dualweld_sim.kinematics.clik.targets import torch_axis_frame
     from dualweld_sim.seams.helix import Helix
-    from dualweld_sim.sim.positioner_cell import JOINT_NAMES, build_model
+    from dualweld_sim.cells.my2019_positioner.model import JOINT_NAMES, build_model
 
     model = build_model()
     qadr = np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
@@ -266,7 +266,7 @@ def _mink_helix(cell, res, tol: float, max_iter: int = 60) -> dict:
             "mink_us_per_step": wall / max(steps, 1) * 1e6,
             "mink_us_per_sample": wall / len(t) * 1e6,
             "mink_mean_iterations": float(np.mean(iters)), "mink_unconverged_samples": failed,
-            "mink_model": "dualweld_sim.sim.positioner_cell.build_model() (models/fdv8 + "
+            "mink_model": "dualweld_sim.cells.my2019_positioner.model.build_model() (models/fdv8 + "
                           "models/rotary_positioner)", "mink_model_agreement": gap}
 
 
@@ -335,7 +335,7 @@ def bench_seam2(quick: bool) -> dict:
     from dualweld_sim import pipeline, scene
     from dualweld_sim.checks.geometry import ClearanceProbe, evaluate_samples, geom_groups, \
         pair_category
-    from dualweld_sim.planning.zhang_pass import plan_pass
+    from dualweld_sim.cells.zhang2012.planner import plan_pass
     from dualweld_sim.sim import simulate as simmod
 
     sc = scene.load()
@@ -477,7 +477,7 @@ def bench_render(quick: bool, frames: int = 90) -> dict:
                               "reflections": s.reflections, "camera": s.camera}
     # a welding stretch of seam 2 (joints from the plan; the bead grows over the frames)
     from dualweld_sim.checks.geometry import ClearanceProbe
-    from dualweld_sim.planning.zhang_pass import plan_pass
+    from dualweld_sim.cells.zhang2012.planner import plan_pass
     from dualweld_sim.sim.simulate import joint_qpos_index
 
     qidx = joint_qpos_index(model, JOINT_NAMES)

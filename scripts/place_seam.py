@@ -16,7 +16,7 @@ For the scene's seam (any type, mitre ovals included) the search varies
 - for a closed seam in pieces, where the first piece starts (a fraction of the loop).
 
 Each candidate is scored by what the run would check, cheapest first: r1 reaches the spot; r2
-reaches 48 samples of the seam; the planner (``planning/zhang_pass.plan_pass`` with the MuJoCo
+reaches 48 samples of the seam; the planner (``cells/zhang2012/planner.plan_pass`` with the MuJoCo
 clearance probe) plans the whole pass; then the planned pass's clearances (every category, every
 4th sample, ``checks/geometry.evaluate_samples``), joint speed and acceleration ratios and joint
 range margin. Score: a failed stage gives a negative score growing with how far it got; a planned
@@ -55,7 +55,7 @@ from dualweld_sim.checks.geometry import ClearanceProbe, evaluate_samples  # noq
 from dualweld_sim.errors import InputError  # noqa: E402
 from dualweld_sim.pipeline import JOINT_NAMES, build_cell_model  # noqa: E402
 from dualweld_sim.planning.downhand import WeldSpot, work_frame_poses  # noqa: E402
-from dualweld_sim.planning.zhang_pass import plan_pass, seam_model  # noqa: E402
+from dualweld_sim.cells.zhang2012.planner import plan_pass, seam_model  # noqa: E402
 from dualweld_sim.seams.base import resample_arclength  # noqa: E402
 from dualweld_sim.seams.from_scene import SceneSeam  # noqa: E402
 from dualweld_sim.sim.environment import quat  # noqa: E402
@@ -124,7 +124,7 @@ class Search:
         self._axis = self.grip_axis()
         self.grip_fit = None
         if sc.parts is not None:
-            from dualweld_sim.sim.zhang_cell import grip_section
+            from dualweld_sim.cells.zhang2012.model import grip_section
 
             self._grip_section = grip_section
             self.meshes = list(sc.parts.meshes)

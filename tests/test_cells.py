@@ -188,7 +188,7 @@ def _start_point(sc) -> np.ndarray:
         p_u = sc.seam.point(np.array([0.0]))[0]
         T = sc.parts.T_u_part
     else:
-        from dualweld_sim.planning.positioner_pass import geometry_seam
+        from dualweld_sim.cells.my2019_positioner.planner import geometry_seam
 
         s = geometry_seam(sc)
         p_u = s.point(np.array([s.u_range[0]]))[0]

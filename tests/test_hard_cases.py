@@ -217,7 +217,7 @@ def test_shortest_allowed_seam_is_a_plan_failure_not_a_crash(arm, tmp_path):
     """The smallest pipe a scene may give (1 mm): the seam normal turns 180 deg within ~1.6 mm,
     which the part robot cannot follow at any usable speed. The planner says so (time, place,
     cause) instead of raising."""
-    from dualweld_sim.planning.zhang_pass import plan_pass
+    from dualweld_sim.cells.zhang2012.planner import plan_pass
 
     p = tmp_path / "tiny.toml"
     p.write_text(BASE.replace("diameter_mm = 200.0", "diameter_mm = 1.0")
@@ -332,7 +332,7 @@ def test_a_path_jump_is_put_down_to_its_cause():
     """The planner's failure cause for a jump in the tracked path: the wrist singularity when
     |sin theta5| < 0.05 at the jump, a branch change, else the joint speed."""
     from dualweld_sim.kinematics.branches import TrackResult
-    from dualweld_sim.planning.zhang_pass import _jump_cause
+    from dualweld_sim.cells.zhang2012.planner import _jump_cause
 
     q = np.zeros((3, 6))
     q[:, 4] = [0.5, 0.5, 0.5]

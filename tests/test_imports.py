@@ -147,3 +147,30 @@ def test_every_module_imports_first_in_a_fresh_interpreter():
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=PACKAGE_DIR.parent, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
+
+
+def test_no_import_cycle_anywhere_in_the_package():
+    """No module of the package reaches itself through the imports (function-level ones and
+    the package ``__init__`` each import runs included)."""
+    graph = import_graph()
+    reach = reachable(graph)
+    in_cycle = sorted(m for m in graph if m in reach[m])
+    assert in_cycle == []
+
+
+def test_no_subpackage_cycle():
+    """The subpackages (and top-level modules) form layers: none reaches itself."""
+    reach = reachable(subpackage_graph(import_graph()))
+    assert sorted(s for s, r in reach.items() if s in r) == []
+
+
+def test_the_pipeline_names_no_cell():
+    """pipeline.py, scene.py, scene_command.py, outputs.py and report/ loop over the cell-kind interface:
+    they import no module of a concrete cell."""
+    graph = import_graph()
+    generic = [m for m in graph if m in ("dualweld_sim.pipeline", "dualweld_sim.scene",
+                                         "dualweld_sim.scene_command", "dualweld_sim.outputs")
+               or m.startswith("dualweld_sim.report")]
+    named = sorted((m, d) for m in generic for d in graph[m]
+                   if d.startswith("dualweld_sim.cells.") and d != "dualweld_sim.cells.base")
+    assert named == []

@@ -167,7 +167,7 @@ def _fake_tree(tmp_path: Path, installed: bool) -> Path:
 
 @pytest.mark.parametrize("installed", [True, False], ids=["installed", "checkout"])
 def test_missing_model_says_how_to_get_it_back(tmp_path, monkeypatch, installed):
-    from dualweld_sim.sim import positioner_cell
+    from dualweld_sim.cells.my2019_positioner import model as positioner_cell
 
     pkg = _fake_tree(tmp_path, installed)
     monkeypatch.setattr(resources, "_package_dir", lambda: pkg)
@@ -282,7 +282,8 @@ def test_wheel_ships_every_bundled_file_and_module(wheel):
             target = (Path("scenes") / rel).as_posix()
             target = os.path.normpath(target).replace(os.sep, "/")
             assert f"dualweld_sim/data/{target}" in names, (scene.name, rel)
-    from dualweld_sim.sim import positioner_cell, zhang_cell
+    from dualweld_sim.cells.my2019_positioner import model as positioner_cell
+    from dualweld_sim.cells.zhang2012 import model as zhang_cell
 
     for rel in (zhang_cell.ARM_MODEL, positioner_cell.ARM_MODEL, positioner_cell.POSITIONER_MODEL,
                 positioner_cell.TILT_ROTATE_MODEL, "ur5e/ur5e.urdf",

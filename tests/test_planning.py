@@ -7,7 +7,7 @@ import pytest
 from dualweld_sim import robots, scene
 from dualweld_sim import transforms as tf
 from dualweld_sim.planning.timing import quintic_duration, quintic_move, weld_profile
-from dualweld_sim.planning.zhang_pass import plan_pass
+from dualweld_sim.cells.zhang2012.planner import plan_pass
 from dualweld_sim.seams import MitreOvalSeam, resample_arclength
 
 

@@ -17,10 +17,10 @@ from dualweld_sim.cli import main
 from dualweld_sim.errors import InputError
 from dualweld_sim.kinematics.clik.results import downhand_deviation
 from dualweld_sim.kinematics.clik.targets import torch_axis_frame
-from dualweld_sim.planning.positioner_pass import helix_of, plan_helix_pass
+from dualweld_sim.cells.my2019_positioner.planner import helix_of, plan_helix_pass
 from dualweld_sim.planning.timing import quintic_move
 from dualweld_sim.robots import fdv8
-from dualweld_sim.sim.positioner_cell import JOINT_NAMES, build_model
+from dualweld_sim.cells.my2019_positioner.model import JOINT_NAMES, build_model
 from dualweld_sim.sim.simulate import joint_qpos_index, simulate
 
 REPO = Path(__file__).resolve().parents[1]
@@ -96,17 +96,17 @@ def test_plan_meets_the_issue_targets(plan, cell, scene):
     T = cell.fk_tool_in_work(q)
     err = np.linalg.norm(T[:, :3, 3] - plan.seam_p[plan.weld_index[w]], axis=1)
     assert err.max() <= 1e-6
-    a_set = torch_axis_frame(helix, plan.seam_tau[plan.weld_index[w]])[..., 2]
+    a_set = torch_axis_frame(helix, plan.detail.seam_tau[plan.weld_index[w]])[..., 2]
     axis_err = np.rad2deg(np.arccos(np.clip(np.sum(T[:, :3, 2] * a_set, axis=1), -1, 1)))
     assert axis_err.max() <= 0.01
-    down = downhand_deviation(cell, helix, plan.seam_tau[plan.weld_index[w]], q)
+    down = downhand_deviation(cell, helix, plan.detail.seam_tau[plan.weld_index[w]], q)
     assert np.rad2deg(down.max()) <= 0.5
     assert np.all(cell.in_range(plan.q))
     qd = np.gradient(plan.q, scene.dt, axis=0)
     assert np.all(np.abs(qd).max(axis=0) <= cell.max_speed)
     # the whole helix is welded: both turns, from tau = 0 to the scene's duration
-    assert plan.seam_tau[0] == 0.0
-    assert plan.seam_tau[-1] == pytest.approx(scene.helix.duration, abs=1e-9)
+    assert plan.detail.seam_tau[0] == 0.0
+    assert plan.detail.seam_tau[-1] == pytest.approx(scene.helix.duration, abs=1e-9)
     assert np.rad2deg(plan.q[-1, 6] - plan.q[0, 6]) == pytest.approx(720.0, abs=1.0)
 
 
@@ -194,7 +194,7 @@ SADDLE = REPO / "scenes" / "fdv8_tee_saddle.toml"
 def test_tilt_rotate_model_and_jacobian_match_the_dh_chain():
     """work_frame of the generated two-axis model vs fk_work (100 random configurations), and
     the relative Jacobian of the 8-joint chain vs central differences of fk_tool_in_work."""
-    from dualweld_sim.sim.positioner_cell import PositionerCellSpec, build_spec, joint_names
+    from dualweld_sim.cells.my2019_positioner.model import PositionerCellSpec, build_spec, joint_names
 
     cell = fdv8.make_cell(positioner="tilt_rotate_2axis")
     m = build_spec(PositionerCellSpec(positioner="tilt_rotate_2axis")).compile()

@@ -7,7 +7,7 @@ import pytest
 
 from dualweld_sim import robots
 from dualweld_sim.errors import InputError
-from dualweld_sim.sim import zhang_cell as zc
+from dualweld_sim.cells.zhang2012 import model as zc
 
 C = np.sqrt(0.5)
 #: eq. (16) in metres: torch -45 deg about flange y, 303 mm along z; gripper 210 mm along z

@@ -3,7 +3,7 @@
 At 1/16 (and 1/2) of seam 2's weld speed the planner used to take, on a 1.3e-14 difference in
 weld speed ratio between r2's two wrist-flip start branches, the one whose second arc ends a
 full theta6 turn from home; the joint-space return home then swept the pipe 151 mm into r1
-(656 s of a 660 s pass). The branches are now chosen as a whole (``zhang_pass.choose_tracks``):
+(656 s of a 660 s pass). The branches are now chosen as a whole (``cells.zhang2012.planner.choose_tracks``):
 speed ratios within RATIO_RTOL tie, and every joint-space move is probed at every sample.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pytest
 
 from dualweld_sim import pipeline, robots, scene
 from dualweld_sim.checks.geometry import ClearanceProbe
-from dualweld_sim.planning import zhang_pass as zp
+from dualweld_sim.cells.zhang2012 import planner as zp
 from dualweld_sim.cells.zhang2012.cell import JOINT_NAMES
 from dualweld_sim.sim.simulate import joint_qpos_index
 

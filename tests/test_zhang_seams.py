@@ -161,7 +161,7 @@ def test_mesh_intersection_and_analytic_saddle_agree_piece_by_piece():
 
 def test_the_mesh_cell_carries_the_parts_as_the_pipe_body():
     from dualweld_sim.pipeline import build_cell_model
-    from dualweld_sim.sim.zhang_cell import CLEARANCE_MARGIN
+    from dualweld_sim.cells.zhang2012.model import CLEARANCE_MARGIN
 
     sc = scene_mod.load(SADDLE)
     _, model = build_cell_model(sc)
@@ -186,7 +186,7 @@ def test_the_mesh_cell_carries_the_parts_as_the_pipe_body():
 
 def test_the_grip_section_of_a_plate_edge():
     from dualweld_sim.seams.from_scene import load_parts
-    from dualweld_sim.sim.zhang_cell import grip_section
+    from dualweld_sim.cells.zhang2012.model import grip_section
 
     mesh = load_parts(MeshPartsSpec(parts=(WORKPIECES / "bracket.stl",)))[0]
     # T2 4 mm inside the plate's -x edge, mid-thickness, jaws closing along z, palm outside

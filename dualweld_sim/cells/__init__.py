@@ -14,8 +14,8 @@ from .base import Analysis, CellKind, CellModel, JointSet, PlotTarget
 
 #: kind name -> module that defines ``KIND`` (a CellKind)
 _MODULES: dict[str, str] = {
-    "zhang2012": "dualweld_sim.cells.zhang2012",
-    "my2019_positioner": "dualweld_sim.cells.my2019_positioner",
+    "zhang2012": "dualweld_sim.cells.zhang2012.cell",
+    "my2019_positioner": "dualweld_sim.cells.my2019_positioner.cell",
 }
 _LOADED: dict[str, CellKind] = {}
 

@@ -75,7 +75,7 @@ def geom_label(model: mujoco.MjModel, g: int) -> str:
 
 def clearance_margin(model: mujoco.MjModel) -> float:
     """Distance (m) within which mj_collision reports pairs: the model's numeric
-    ``clearance_margin`` (the geoms' gap, see sim/zhang_cell.py), else the largest margin+gap."""
+    ``clearance_margin`` (the geoms' gap, see cells/zhang2012/model.py), else the largest margin+gap."""
     i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "clearance_margin")
     if i >= 0:
         return float(model.numeric_data[model.numeric_adr[i]])

@@ -7,8 +7,10 @@ supplies only how many joints ``max_accel_deg_s2`` has and its default values. S
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -64,23 +66,23 @@ class OutputSpec:
 
 @dataclass(frozen=True)
 class Envelope:
-    """The envelope of one scene file, validated (SI)."""
+    """The envelope of one scene file, validated (SI). Every cell kind's scene dataclass
+    derives from it, so the pipeline reads these fields the same way in every cell; ``cell``
+    (a class attribute of each cell's scene) names the kind."""
+
+    cell: ClassVar[str] = ""
 
     name: str
     path: Path
     description: str
-    cell: str
     motion: MotionSpec
     limits: LimitsSpec
     output: OutputSpec
     timestep: float
 
     def fields(self) -> dict:
-        """The envelope's values as keyword arguments of a cell's scene dataclass (which
-        carries them under the same names)."""
-        return {"name": self.name, "path": self.path, "description": self.description,
-                "motion": self.motion, "limits": self.limits, "output": self.output,
-                "timestep": self.timestep}
+        """The envelope's values as keyword arguments of a cell's scene dataclass."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(Envelope)}
 
 
 def read_cell_name(r: SceneReader, cells: list[str]) -> str:
@@ -91,7 +93,7 @@ def read_cell_name(r: SceneReader, cells: list[str]) -> str:
     return r.choice("scene", sc, "cell", DEFAULT_CELL, cells, "cell")
 
 
-def read_envelope(r: SceneReader, cell: str, n_accel: int, accel_default_deg_s2: list[float]
+def read_envelope(r: SceneReader, n_accel: int, accel_default_deg_s2: list[float]
                   ) -> Envelope:
     """Read and validate the envelope tables (the reader's schema must include them)."""
     sc = r.table("scene", required=False)
@@ -99,7 +101,6 @@ def read_envelope(r: SceneReader, cell: str, n_accel: int, accel_default_deg_s2:
     return Envelope(name=r.text_line("scene", sc, "name", p.stem),
                     path=p.resolve(),
                     description=r.string("scene", sc, "description", ""),
-                    cell=cell,
                     motion=_motion(r, n_accel, accel_default_deg_s2),
                     limits=_limits(r), output=_output(r),
                     timestep=r.number("sim", r.table("sim", required=False), "timestep_s",

@@ -33,7 +33,7 @@ from scipy.interpolate import CubicSpline
 from ..errors import InputError
 from .base import Seam
 
-#: seam types built here (mitre_oval, the bent pipe's, lives in planning/zhang_pass.py)
+#: seam types built here (mitre_oval, the bent pipe's, lives in cells/zhang2012/planner/)
 GEOMETRY_SEAM_TYPES = ("saddle", "mesh_intersection", "polyline", "mesh_edge")
 #: dense samples per seam for the arc-length tables used to split it
 _DENSE = 20001

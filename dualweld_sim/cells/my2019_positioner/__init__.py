@@ -1,4 +1,4 @@
-"""The robot + positioner cell of My et al. (2019): scene tables, model, planner, metrics."""
-from .cell import KIND
+"""The robot + positioner cell of My et al. (2019): scene tables, model, planner, metrics.
 
-__all__ = ["KIND"]
+The kind itself is ``cell.KIND`` (``cells.get`` imports it on first use).
+"""

@@ -37,8 +37,8 @@ class PositionerCell:
         return scene_tables.resolve(read)
 
     def build_model(self, task: PositionerScene) -> CellModel:
-        from ...planning.positioner_pass import workpiece_parts
-        from ...sim.positioner_cell import (MeshParts, PositionerCellSpec, TubeWorkpiece,
+        from .planner import workpiece_parts
+        from .model import (MeshParts, PositionerCellSpec, TubeWorkpiece,
                                             build_spec)
 
         if task.workpiece_type == "mesh":
@@ -52,7 +52,7 @@ class PositionerCell:
 
     def joints(self, task: PositionerScene) -> JointSet:
         from ...robots import fdv8
-        from ...sim.positioner_cell import joint_names
+        from .model import joint_names
 
         cell = fdv8.make_cell(task.torch_tilt, task.positioner)
         return JointSet(joint_names(task.positioner), cell.lower, cell.upper, cell.max_speed,
@@ -60,24 +60,23 @@ class PositionerCell:
                         roles={"fdv8": "FD-V8 robot", "positioner": "positioner rotation"})
 
     def plan(self, task: PositionerScene, model: mujoco.MjModel, say: Say) -> Plan:
-        from ...planning.positioner_pass import plan_helix_pass
+        from .planner import plan_helix_pass
         from ...robots import fdv8
 
         cell = fdv8.make_cell(task.torch_tilt, task.positioner)
         parts = task.parts.meshes if task.parts is not None else None
         p = plan_helix_pass(task, cell, parts)
         if p.failure is None:
-            say(f"every sample converged, max {int(p.iterations.max())} Newton iterations")
-        return Plan(t=p.t, q=p.q, segments=p.segments, weld_index=p.weld_index,
-                    seam_p=p.seam_p, seam_t=p.seam_t, seam_n=p.seam_n, seam_time=p.seam_time,
-                    T_S_T1=p.T_S_T1, failure=p.failure, detail=p)
+            say(f"every sample converged, max {int(p.detail.iterations.max())} Newton "
+                "iterations")
+        return p
 
     def analyse(self, task: PositionerScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
         """Our law's path error, eq. (13) as published (helix scenes), the positioner's turn
         and the Newton iterations."""
         import time
 
-        from ...planning.positioner_pass import helix_of
+        from .planner import helix_of
         from ...robots import fdv8
 
         cell = fdv8.make_cell(task.torch_tilt, task.positioner)

@@ -10,7 +10,7 @@ from .scene import PositionerScene
 
 def describe(sc: PositionerScene) -> dict:
     """Robot and positioner, frames, workpiece, seam with its length and sample count."""
-    from ...planning.positioner_pass import geometry_seam, helix_of
+    from .planner import geometry_seam, helix_of
     from ...robots import fdv8
     from ...seams.base import resample_arclength
 

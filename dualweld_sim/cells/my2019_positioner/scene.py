@@ -17,7 +17,7 @@ import numpy as np
 
 from ... import robots
 from ...robots.fdv8 import POSITIONERS
-from ...scenefile.envelope import Envelope, LimitsSpec, MotionSpec, OutputSpec
+from ...scenefile.envelope import Envelope
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
                                    read_geometry_seam, read_mesh_parts, resolve_mesh_parts)
 from ...scenefile.reader import SceneReader, check_type_keys
@@ -88,18 +88,11 @@ class GeometrySeamSpec:
 
 
 @dataclass(frozen=True)
-class PositionerScene:
+class PositionerScene(Envelope):
     """A welding task of the robot + rotary positioner cell of My et al. (SI units, radians)."""
 
     cell: ClassVar[str] = CELL
 
-    name: str
-    path: Path
-    description: str
-    motion: MotionSpec
-    limits: LimitsSpec
-    output: OutputSpec
-    timestep: float
     robot: str
     positioner: str
     torch_tilt: float

@@ -1,4 +1,4 @@
-"""The two-robot cell of Zhang & Ouyang (2012): scene tables, model, planner, metrics."""
-from .cell import KIND
+"""The two-robot cell of Zhang & Ouyang (2012): scene tables, model, planner, metrics.
 
-__all__ = ["KIND"]
+The kind itself is ``cell.KIND`` (``cells.get`` imports it on first use).
+"""

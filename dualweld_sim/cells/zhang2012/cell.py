@@ -37,7 +37,7 @@ class ZhangCell:
         return scene_tables.resolve(read)
 
     def build_model(self, task: ZhangScene) -> CellModel:
-        from ...sim.zhang_cell import BentPipe, ZhangCellSpec, build_spec
+        from .model import BentPipe, ZhangCellSpec, build_spec
 
         extra: dict
         if task.parts is not None:  # a mesh workpiece replaces the bent pipe in body "pipe"
@@ -68,16 +68,12 @@ class ZhangCell:
 
     def plan(self, task: ZhangScene, model: mujoco.MjModel, say: Say) -> Plan:
         from ...checks.geometry import ClearanceProbe
-        from ...planning.zhang_pass import plan_pass
+        from .planner import plan_pass
         from ...sim.simulate import joint_qpos_index
 
         arm = robots.get(task.robot_model)
-        p = plan_pass(task, arm, clearance=ClearanceProbe(model,
-                                                          joint_qpos_index(model, JOINT_NAMES)))
-        return Plan(t=p.t, q=p.q, segments=p.segments, weld_index=p.weld_index,
-                    seam_p=p.seam_p, seam_t=p.seam_t, seam_n=p.seam_n, seam_time=p.seam_time,
-                    T_S_T1=p.torch_angles.T_S_T1(), failure=p.failure, notes=p.notes,
-                    detail=p)
+        return plan_pass(task, arm, clearance=ClearanceProbe(model,
+                                                             joint_qpos_index(model, JOINT_NAMES)))
 
     def analyse(self, task: ZhangScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
         return Analysis(sections={"frames": {"T_R1_R2": task.T_R1_R2.tolist(),

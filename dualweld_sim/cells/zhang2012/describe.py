@@ -12,7 +12,7 @@ def describe(sc: ZhangScene) -> dict:
     """Robots and their IK, tools, frames, workpiece, seam arcs with lengths and sample
     counts, the welding spot."""
     from ... import robots
-    from ...planning.zhang_pass import seam_model
+    from .planner import seam_model
     from ...seams.base import resample_arclength
 
     arm = robots.get(sc.robot_model)

@@ -19,7 +19,7 @@ import numpy as np
 from ... import transforms as tf
 from ...errors import InputError
 from ...kinematics.branches import LIMIT_TOL
-from ...scenefile.envelope import Envelope, LimitsSpec, MotionSpec, OutputSpec
+from ...scenefile.envelope import Envelope
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
                                    read_geometry_seam, read_mesh_parts, resolve_geometry_seam,
                                    resolve_mesh_parts)
@@ -81,14 +81,11 @@ class WeldSpec:
 
 
 @dataclass(frozen=True)
-class ZhangScene:
+class ZhangScene(Envelope):
     """A complete two-robot welding task of the Zhang & Ouyang cell, resolved (SI)."""
 
     cell: ClassVar[str] = CELL
 
-    name: str
-    path: Path
-    description: str
     robot_model: str
     T_R1_R2: np.ndarray
     T_R1_R2_source: str
@@ -99,12 +96,8 @@ class ZhangScene:
     seam_index: int
     seam_alpha: float
     weld: WeldSpec
-    motion: MotionSpec
-    limits: LimitsSpec
-    output: OutputSpec
     floor_z: float
     pedestal_height: float
-    timestep: float
     home: dict[str, np.ndarray | None] = field(default_factory=dict)
     workpiece_type: str = "bent_pipe"
     #: a mesh workpiece ([workpiece] type = "mesh"): files, scale, part frame in u, grip, wall
@@ -315,7 +308,7 @@ def _calibrate(r: SceneReader, cal: Calibration, model: str) -> tuple[np.ndarray
 
 def _check_grip(r: SceneReader, parts: MeshPartsSpec, T_u_T2: np.ndarray) -> None:
     """The gripper's jaws must close on a section of the loaded parts."""
-    from ...sim.zhang_cell import grip_section
+    from .model import grip_section
 
     try:
         grip_section(list(parts.meshes), T_u_T2)

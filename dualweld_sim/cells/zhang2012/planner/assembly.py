@@ -14,7 +14,8 @@ import numpy as np
 
 from .clearance import joint_path
 from .context import PassContext, WeldArc
-from .result import PassPlan, Segment
+from ....planning.plan import Plan, Segment
+from .result import zhang_plan
 
 #: r1's retreat pose (6,) rad for r2's move (kind, q2 from, q2 to), or None to move plainly
 RetreatFor = Callable[[str, np.ndarray, np.ndarray], "np.ndarray | None"]
@@ -92,7 +93,7 @@ def _weld_arc(b: _Builder, arc: WeldArc, q1_app: np.ndarray, q2: np.ndarray, off
 
 
 def assemble(ctx: PassContext, q1_app: np.ndarray, tracks: list[np.ndarray],
-             home1: np.ndarray, retreat_for: RetreatFor | None, notes: list[str]) -> PassPlan:
+             home1: np.ndarray, retreat_for: RetreatFor | None, notes: list[str]) -> Plan:
     """The whole pass: r1 along q1_app (n_app, 6) lifted -> weld for each arc, r2 along
     tracks[n] (n_k, 6) for arc n, both from and back to home (home1 (6,); r2's the scene's or
     arc 1's start); r2's moves with r1 out of the way where ``retreat_for`` says so."""
@@ -112,9 +113,9 @@ def assemble(ctx: PassContext, q1_app: np.ndarray, tracks: list[np.ndarray],
     _r2_move(b, ctx, retreat_for, "return_home", "home", "home", home1, home2)
     t, q, widx = b.arrays()
     arcs = ctx.arcs[:len(tracks)]
-    return PassPlan(t=t, q=q, segments=b.segments, weld_index=widx,
-                    seam_p=np.concatenate([a.frames.p for a in arcs]),
-                    seam_t=np.concatenate([a.frames.t for a in arcs]),
-                    seam_n=np.concatenate([a.frames.n for a in arcs]),
-                    seam_time=np.concatenate(seam_time), T_R1_T1=ctx.T_R1_T1,
-                    torch_angles=ctx.angles, spot=ctx.spot, failure=None, notes=notes)
+    return zhang_plan(t=t, q=q, segments=b.segments, weld_index=widx,
+                      seam_p=np.concatenate([a.frames.p for a in arcs]),
+                      seam_t=np.concatenate([a.frames.t for a in arcs]),
+                      seam_n=np.concatenate([a.frames.n for a in arcs]),
+                      seam_time=np.concatenate(seam_time), T_R1_T1=ctx.T_R1_T1,
+                      torch_angles=ctx.angles, spot=ctx.spot, failure=None, notes=notes)

@@ -9,7 +9,7 @@ from typing import Callable
 
 import numpy as np
 
-from ...robots.arm import Arm
+from ....robots.arm import Arm
 from .clearance import Clearance, track_clearance
 from .context import PassContext
 

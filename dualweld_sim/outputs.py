@@ -14,11 +14,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from ..planning.plan import Plan
-from .atomic import StagedOutput, write_text_atomic
-from .junit import junit_xml
-from .summary import build_report, write_report
-from .tables import write_joint_table, write_seam_table
+from .planning.plan import Plan
+from .report.atomic import StagedOutput, write_text_atomic
+from .report.junit import junit_xml
+from .report.summary import build_report, write_report
+from .report.tables import write_joint_table, write_seam_table
 
 
 @dataclass(frozen=True)
@@ -64,14 +64,14 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
                          plan.seam_t)
         stage.path("model.xml").write_text(rec.spec.to_xml(), encoding="utf-8")
         if (sc.output.plots if choice.plots is None else choice.plots) and len(plan.t) >= 3:
-            from ..render.pass_video import plot_plan_joints
+            from .render.pass_video import plot_plan_joints
 
             t0 = time.perf_counter()
             plot_plan_joints(plan, rec.joints, stage.path("plots"))
             rec.kind.plots(sc, plan, rec.pd, rec.analysis, stage)
             rec.timings["plots_s"] = time.perf_counter() - t0
         if sc.output.video if choice.video is None else choice.video:
-            from ..render.pass_video import render_plan_video
+            from .render.pass_video import render_plan_video
 
             t0 = time.perf_counter()
             render_plan_video(stage.path("pass.mp4"), rec.model, plan, rec.qpos_sim,
@@ -92,7 +92,7 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
     """Report a plan that could not be completed: the reach check fails with time and cause;
     the joints planned up to the failure go to trajectory.csv and, with plots, plots/.
     Returns the report."""
-    from ..checks.check import Check
+    from .checks.check import Check
 
     f = plan.failure
     checks = [Check("reach", False, 1.0, 0.0, "failures", f.time,
@@ -109,7 +109,7 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
         if len(plan.t) >= 2:
             write_joint_table(stage.path("trajectory.csv"), plan.t, plan.q, joints.names)
             if scene.output.plots if choice.plots is None else choice.plots:
-                from ..render.pass_video import plot_plan_joints
+                from .render.pass_video import plot_plan_joints
 
                 plot_plan_joints(plan, joints, stage.path("plots"),
                                  title=f"planned up to the failure at {f.time:.2f} s")

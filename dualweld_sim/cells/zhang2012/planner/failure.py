@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...robots.arm import Arm
+from ....robots.arm import Arm
 from .context import PassContext
-from .result import PassPlan, PlanFailure, Segment
+from ....planning.plan import Plan, PlanFailure, Segment
+from .result import zhang_plan
 from .tracks import BRANCH_JUMP_FACTOR
 
 #: |sin(theta5)| below which a jump in the path is put down to the wrist singularity
@@ -99,13 +100,13 @@ def r2_failure(ctx: PassContext, arm: Arm, seam_index: int
 
 def failed_plan(ctx: PassContext, failure: PlanFailure, notes: list[str],
                 q1_weld: np.ndarray | None = None,
-                partial: list[tuple[int, np.ndarray]] = ()) -> PassPlan:
+                partial: list[tuple[int, np.ndarray]] = ()) -> Plan:
     """The plan returned on ``failure``: for a weld arc's failure with r1 at q1_weld (6,), the
     welds as tracked up to it (weld time only), else a single sample at zero."""
     t, q, segments = np.zeros(1), np.zeros((1, 12)), []
     if failure.segment.startswith("weld_arc") and q1_weld is not None:
         t, q, segments = _partial_welds(q1_weld, list(partial), ctx.dt)
-    return PassPlan(t=t, q=q, segments=segments, weld_index=np.full(len(t), -1),
-                    seam_p=np.zeros((0, 3)), seam_t=np.zeros((0, 3)), seam_n=np.zeros((0, 3)),
-                    seam_time=np.zeros(0), T_R1_T1=ctx.T_R1_T1, torch_angles=ctx.angles,
-                    spot=ctx.spot, failure=failure, notes=notes)
+    return zhang_plan(t=t, q=q, segments=segments, weld_index=np.full(len(t), -1),
+                      seam_p=np.zeros((0, 3)), seam_t=np.zeros((0, 3)), seam_n=np.zeros((0, 3)),
+                      seam_time=np.zeros(0), T_R1_T1=ctx.T_R1_T1, torch_angles=ctx.angles,
+                      spot=ctx.spot, failure=failure, notes=notes)

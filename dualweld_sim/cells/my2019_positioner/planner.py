@@ -14,49 +14,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import IKFailed
-from ..kinematics.clik.follow import follow
-from ..kinematics.clik.options import OurLawOptions
-from ..kinematics.clik.start import START_SEEDS, solve_start_at
-from ..kinematics.clik.targets import TaskTargets, helix_targets, seam_targets, torch_frame
-from ..robots.fdv8 import RedundantCell
-from ..cells.my2019_positioner.scene import PositionerScene
-from ..seams.base import resample_arclength
-from ..seams.helix import Helix
-from .timing import quintic_duration, quintic_move, round_up, weld_profile
-from .plan import PlanFailure, Segment
+from ...errors import IKFailed
+from ...kinematics.clik.follow import follow
+from ...kinematics.clik.options import OurLawOptions
+from ...kinematics.clik.start import START_SEEDS, solve_start_at
+from ...kinematics.clik.targets import TaskTargets, helix_targets, seam_targets, torch_frame
+from ...robots.fdv8 import RedundantCell
+from .scene import PositionerScene
+from ...seams.base import resample_arclength
+from ...seams.helix import Helix
+from ...planning.timing import quintic_duration, quintic_move, round_up, weld_profile
+from ...planning.plan import Plan, PlanFailure, Segment
 
 log = logging.getLogger(__name__)
 ROBOT = "fdv8+positioner"
 
 
 @dataclass(frozen=True)
-class HelixPlan:
-    """Planned joints of the pass and the seam welded at each sample.
+class HelixPlanDetail:
+    """What this cell's planner records beside the common :class:`Plan` (whose q is (N, 7|8)
+    rad, robot then positioner; seam arrays in W): seam_tau (M,) the helix time of eq. (14) (or
+    arc length / speed) at each welding sample, iterations (N,) Newton iterations per sample,
+    q_start the configuration on the seam start."""
 
-    t (N,) s; q (N, 7) rad; weld_index (N,) index into the seam arrays (-1 when not welding);
-    seam_p / seam_t / seam_n (M, 3) in W (point, unit tangent, outward surface normal);
-    seam_tau (M,) the helix time of eq. (14) at each welding sample; T_S_T1 (4, 4) the set torch
-    frame in the seam frame (x = tangent, z = normal); iterations (N,) Newton iterations.
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    segments: list[Segment]
-    weld_index: np.ndarray
-    seam_p: np.ndarray
-    seam_t: np.ndarray
-    seam_n: np.ndarray
     seam_tau: np.ndarray
-    T_S_T1: np.ndarray
     iterations: np.ndarray
     q_start: np.ndarray
-    failure: PlanFailure | None = None
 
-    @property
-    def seam_time(self) -> np.ndarray:
-        """Pass time (s) of each seam sample."""
-        return self.t[self.weld_index >= 0]
+
+def _helix_plan(t: np.ndarray, q: np.ndarray, segments: list[Segment], weld_index: np.ndarray,
+                seam: tuple, T_S_T1: np.ndarray, detail: HelixPlanDetail,
+                failure: PlanFailure | None) -> Plan:
+    seam_p, seam_t, seam_n = seam
+    return Plan(t=t, q=q, segments=segments, weld_index=weld_index, seam_p=seam_p,
+                seam_t=seam_t, seam_n=seam_n, seam_time=t[weld_index >= 0], T_S_T1=T_S_T1,
+                failure=failure, detail=detail)
 
 
 def helix_of(scene: PositionerScene) -> Helix:
@@ -92,14 +84,14 @@ def _repeat(tg: TaskTargets, k: int) -> TaskTargets:
 def workpiece_parts(scene: PositionerScene) -> tuple:
     """The scene's mesh parts (trimesh), scaled and placed in the table frame W (m): as
     resolved with the scene, else loaded here."""
-    from ..seams.from_scene import load_parts
+    from ...seams.from_scene import load_parts
 
     return scene.parts.meshes or tuple(load_parts(scene.parts))
 
 
 def geometry_seam(scene: PositionerScene, parts: tuple | None = None):
     """The scene's seam from geometry as a Seam (point/normal in W), starting at its start."""
-    from ..seams.saddle import SaddleSeam, intersection_from_meshes
+    from ...seams.saddle import SaddleSeam, intersection_from_meshes
 
     spec = scene.seam
     if spec.kind == "saddle":
@@ -166,7 +158,7 @@ def downhand_positioner_angles(cell: RedundantCell, p_w: np.ndarray, n_w: np.nda
 
 
 def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
-                    parts: tuple | None = None) -> HelixPlan:
+                    parts: tuple | None = None) -> Plan:
     """Plan the scene's pass (the helix, or a seam from geometry on ``parts``); a sample that
     cannot be solved ends the plan with a failure."""
     opts = options(scene)
@@ -178,14 +170,13 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     amax = scene.motion.max_accel
     empty = np.zeros((0, 3))
 
-    def failed(segment: str, detail: str, q_start=None) -> HelixPlan:
+    def failed(segment: str, detail: str, q_start=None) -> Plan:
         """Nothing could be planned: the seam start (or the approach to it) is out of reach."""
-        return HelixPlan(t=np.zeros(0), q=np.zeros((0, cell.n)), segments=[],
-                         weld_index=np.zeros(0, dtype=int), seam_p=empty, seam_t=empty,
-                         seam_n=empty, seam_tau=np.zeros(0), T_S_T1=T_S_T1,
-                         iterations=np.zeros(0, dtype=int),
-                         q_start=np.zeros(cell.n) if q_start is None else q_start,
-                         failure=PlanFailure(0.0, segment, "reach", ROBOT, detail))
+        info = HelixPlanDetail(np.zeros(0), np.zeros(0, dtype=int),
+                               np.zeros(cell.n) if q_start is None else q_start)
+        return _helix_plan(np.zeros(0), np.zeros((0, cell.n)), [], np.zeros(0, dtype=int),
+                           (empty, empty, empty), T_S_T1, info,
+                           PlanFailure(0.0, segment, "reach", ROBOT, detail))
 
     start_tg = TaskTargets(*(x[:1] for x in weld_tg))
     end_tg = TaskTargets(*(x[-1:] for x in weld_tg))
@@ -247,7 +238,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
 
 
 def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,
-              q_start: np.ndarray, dt: float, failure: PlanFailure | None) -> HelixPlan:
+              q_start: np.ndarray, dt: float, failure: PlanFailure | None) -> Plan:
     """Join the pieces: each starts where the previous ended, so its first sample is dropped
     and its segment starts on the previous piece's last sample (seam sample 0 for the weld)."""
     qs, its, segs, weld = [], [], [], []
@@ -273,7 +264,6 @@ def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,
             weld_index[s.i0] = 0
     m = int(weld_index.max()) + 1 if np.any(weld_index >= 0) else 0
     seam_p, seam_t, seam_n = seam
-    return HelixPlan(t=np.arange(len(q)) * dt, q=q, segments=segs, weld_index=weld_index,
-                     seam_p=seam_p[:m], seam_t=seam_t[:m], seam_n=seam_n[:m],
-                     seam_tau=tau[:m], T_S_T1=T_S_T1, iterations=np.concatenate(its),
-                     q_start=q_start, failure=failure)
+    return _helix_plan(np.arange(len(q)) * dt, q, segs, weld_index,
+                       (seam_p[:m], seam_t[:m], seam_n[:m]), T_S_T1,
+                       HelixPlanDetail(tau[:m], np.concatenate(its), q_start), failure)

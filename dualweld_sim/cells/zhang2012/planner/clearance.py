@@ -10,8 +10,8 @@ from typing import Callable
 
 import numpy as np
 
-from ...robots.arm import Arm
-from ..timing import quintic_duration, quintic_move, round_up
+from ....robots.arm import Arm
+from ....planning.timing import quintic_duration, quintic_move, round_up
 from .context import PassContext
 from .retreats import r1_retreat_poses
 

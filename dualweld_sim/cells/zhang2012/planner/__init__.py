@@ -11,7 +11,12 @@ Sequence (every segment starts and ends at rest, so the whole pass is C2 in ever
               (home, a base turn, a further lift) before r2's move and back after it
 
 All poses in R1 (world), metres, radians; times in s from the start of the pass. The steps live
-in ``planning/zhang/`` (one job a module); their public names are re-exported here.
+in the modules of this package, one job each; their public names are re-exported here.
+
+``context`` resolves the scene into the quantities the steps read (``PassContext``), ``tracks``
+chooses r1's branch and r2's tracks, ``clearance`` probes tracks and joint-space moves,
+``retreats`` lists where r1 may wait while r2 moves, ``failure`` says why planning stopped and
+``assembly`` strings the segments together. :func:`plan_pass` (here) runs them.
 """
 from __future__ import annotations
 
@@ -20,24 +25,26 @@ from typing import Callable
 
 import numpy as np
 
-from ..robots.arm import Arm
-from ..cells.zhang2012.scene import ZhangScene as Scene
-from .zhang.assembly import _Builder, assemble
-from .zhang.clearance import CLEARANCE_STRIDE, MOVE_CLEARANCE_RESERVE, MOVE_PROBE_CHUNK, \
+from ....robots.arm import Arm
+from ..scene import ZhangScene as Scene
+from .assembly import _Builder, assemble
+from .clearance import CLEARANCE_STRIDE, MOVE_CLEARANCE_RESERVE, MOVE_PROBE_CHUNK, \
     MoveProbe, joint_path
-from .zhang.context import PassContext, WeldArc, _flange2_targets, pass_context, seam_model
-from .zhang.failure import SINGULAR_SIN5, _jump_cause, _partial_welds, failed_plan, \
+from .context import PassContext, WeldArc, _flange2_targets, pass_context, seam_model
+from .failure import SINGULAR_SIN5, _jump_cause, _partial_welds, failed_plan, \
     r1_failure, r2_failure
-from .zhang.result import PassPlan, PlanFailure, Segment
-from .zhang.retreats import RETREAT_EXTRA, RETREAT_TURNS_DEG
-from .zhang.tracks import BRANCH_JUMP_FACTOR, LENGTH_QUANTUM, MAX_MOVE_PROBES, RATIO_RTOL, \
+from ....planning.plan import Plan, PlanFailure, Segment
+from .result import ZhangPlanDetail
+from .retreats import RETREAT_EXTRA, RETREAT_TURNS_DEG
+from .tracks import BRANCH_JUMP_FACTOR, LENGTH_QUANTUM, MAX_MOVE_PROBES, RATIO_RTOL, \
     TrackChoice, TrackOption, _margin, _track_score, choose_r1_branch, choose_tracks, \
     r2_track_options, ratio_classes
 
 __all__ = [
     "BRANCH_JUMP_FACTOR", "CLEARANCE_STRIDE", "LENGTH_QUANTUM", "MAX_MOVE_PROBES",
     "MOVE_CLEARANCE_RESERVE", "MOVE_PROBE_CHUNK", "RATIO_RTOL", "RETREAT_EXTRA",
-    "RETREAT_TURNS_DEG", "SINGULAR_SIN5", "PassContext", "PassPlan", "PlanFailure", "Segment",
+    "RETREAT_TURNS_DEG", "SINGULAR_SIN5", "PassContext", "Plan",
+    "ZhangPlanDetail", "PlanFailure", "Segment",
     "TrackChoice", "TrackOption", "WeldArc", "_Builder", "_flange2_targets", "_jump_cause",
     "_margin", "_partial_welds", "_track_score", "choose_tracks", "joint_path", "plan_pass",
     "ratio_classes", "seam_model",
@@ -47,7 +54,7 @@ log = logging.getLogger(__name__)
 
 
 def plan_pass(scene: Scene, arm: Arm,
-              clearance: Callable[[np.ndarray], float] | None = None) -> PassPlan:
+              clearance: Callable[[np.ndarray], float] | None = None) -> Plan:
     """Plan the coordinated pass of ``scene`` for two copies of ``arm`` (r1 torch, r2 part).
 
     ``clearance(q (K, 12)) -> m`` measures the smallest distance between bodies that must not
@@ -88,7 +95,7 @@ def plan_pass(scene: Scene, arm: Arm,
 
 
 def _failed(ctx: PassContext, failure: PlanFailure, notes: list[str],
-            q1_weld: np.ndarray | None = None, partial: list | None = None) -> PassPlan:
+            q1_weld: np.ndarray | None = None, partial: list | None = None) -> Plan:
     """Log ``failure`` and return its plan (``failure.failed_plan``)."""
     log.warning("planning failed: %s", failure.detail)
     return failed_plan(ctx, failure, notes, q1_weld, partial or [])

@@ -32,12 +32,12 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from .. import resources
-from .. import transforms as tf
-from ..errors import InputError
-from ..transforms import checked_rigid
-from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
-from .simulate import add_penetration_sensor
+from ... import resources
+from ... import transforms as tf
+from ...errors import InputError
+from ...transforms import checked_rigid
+from ...sim.environment import add_floor_and_sky, look_at, quat, set_clearance_gap
+from ...sim.simulate import add_penetration_sensor
 
 #: the generated single-arm model, a bundled file under models/ (see resources.model_file)
 ARM_MODEL = "zhang2012_arm/zhang2012_arm.xml"
@@ -465,7 +465,7 @@ def _add_mesh_parts(spec: mujoco.MjSpec, cell: ZhangCellSpec, body: mujoco.MjsBo
                     material: str) -> None:
     """The mesh workpiece in the pipe body: visual + convex collision geoms per part, the steel
     union's mass properties as the body's inertial."""
-    from .mesh_workpiece import add_mesh_workpiece
+    from ...sim.mesh_workpiece import add_mesh_workpiece
 
     for name, mesh in cell.parts:
         added = add_mesh_workpiece(spec, body, mesh, name, material=material,

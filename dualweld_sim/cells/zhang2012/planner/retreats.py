@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import transforms as tf
-from ...robots.arm import Arm
+from .... import transforms as tf
+from ....robots.arm import Arm
 from .context import PassContext
 
 #: while r2 makes a move that does not clear with r1 lifted, r1 may wait at its home, else its

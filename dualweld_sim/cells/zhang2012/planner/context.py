@@ -8,13 +8,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import transforms as tf
-from ...robots.arm import Arm
-from ...cells.zhang2012.scene import ZhangScene as Scene
-from ...seams.base import SeamFrames, resample_arclength
-from ...seams.mitre import MitreOvalSeam
-from ..downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
-from ..timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_profile
+from .... import transforms as tf
+from ....robots.arm import Arm
+from ..scene import ZhangScene as Scene
+from ....seams.base import SeamFrames, resample_arclength
+from ....seams.mitre import MitreOvalSeam
+from ....planning.downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
+from ....planning.timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_profile
 
 
 @dataclass(frozen=True)

@@ -19,17 +19,17 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .. import resources
-from ..errors import InputError
-from ..robots import fdv8
-from .environment import add_floor_and_sky, look_at, quat, set_clearance_gap
-from .simulate import add_penetration_sensor
+from ... import resources
+from ...errors import InputError
+from ...robots import fdv8
+from ...sim.environment import add_floor_and_sky, look_at, quat, set_clearance_gap
+from ...sim.simulate import add_penetration_sensor
 
 #: the generated models, bundled files under models/ (see resources.model_file)
 ARM_MODEL = "fdv8/fdv8.xml"
 POSITIONER_MODEL = "rotary_positioner/rotary_positioner.xml"
 TILT_ROTATE_MODEL = "tilt_rotate_positioner/tilt_rotate_positioner.xml"
-#: clearance reporting distance (m), as in the bent-pipe cell (see sim/zhang_cell.py)
+#: clearance reporting distance (m), as in the bent-pipe cell (see cells/zhang2012/model.py)
 CLEARANCE_MARGIN = 0.05
 STEEL_DENSITY = 7850.0  # kg/m^3
 JOINT_NAMES = [f"fdv8/joint{i}" for i in range(1, 7)] + ["positioner/joint1"]
@@ -96,7 +96,7 @@ def _workpiece_body(spec: mujoco.MjSpec) -> mujoco.MjsBody:
 
 
 def _add_mesh_parts(spec: mujoco.MjSpec, wp: MeshParts) -> None:
-    from .mesh_workpiece import add_mesh_workpiece
+    from ...sim.mesh_workpiece import add_mesh_workpiece
 
     body = _workpiece_body(spec)
     for k, mesh in enumerate(wp.parts):
