@@ -266,14 +266,11 @@ def write_failed_plan(scene_name: str, scene_file: str, spec, failure, joints: l
 
 def stage_junit(stage: StagedOutput, out_dir: Path, junit: Path | None, report: dict
                 ) -> Path | None:
-    """--junit: staged with the other outputs when it names ``DIR/junit.xml``; else the path
-    to write once the outputs are in place (see :func:`write_junit`)."""
-    if junit is None:
-        return None
-    if Path(junit).resolve() == (Path(out_dir) / "junit.xml").resolve():
-        stage.path("junit.xml").write_text(junit_xml(report), encoding="utf-8")
-        return None
-    return Path(junit)
+    """--junit: committed with the outputs (see StagedOutput.add_file); returns None (nothing
+    left for :func:`write_junit`)."""
+    if junit is not None:
+        stage.add_file(Path(junit), junit_xml(report))
+    return None
 
 
 def write_junit(path: Path | None, report: dict) -> None:

@@ -22,21 +22,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _check_output_paths(out: Path, junit: Path | None) -> None:
     """Refuse unusable --out / --junit paths before any work (InputError, exit 2)."""
-    from .errors import InputError
+    from .report.outdir import check_output_paths
 
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a folder")
-    parent = out if out.exists() else next((p for p in out.absolute().parents if p.exists()),
-                                           None)
-    if parent is None or not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"--out {out}: cannot create or write into it ({parent} is not "
-                         "writable)")
-    if junit is not None:
-        if junit.is_dir():
-            raise InputError(f"--junit {junit}: is a folder, expected a file name")
-        jparent = next((p for p in junit.absolute().parents if p.exists()), None)
-        if jparent is None or not jparent.is_dir() or not os.access(jparent, os.W_OK):
-            raise InputError(f"--junit {junit}: cannot write there")
+    check_output_paths(out, junit)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,23 +1,27 @@
-"""Atomic outputs: a run writes into a staging folder and moves the finished set into place.
+"""Atomic outputs: a run writes a complete generation and switches DIR to it in one rename.
 
-A run that is killed or fails before ``commit`` leaves the previous run's outputs untouched and
-no partial file behind: the staging folder is removed on the way out (SIGINT raises
+``StagedOutput(DIR)`` takes DIR's lock, removes what killed runs left (under the lock: no run is
+active), and makes a hidden generation folder ``DIR/.dualweld/gen-<id>`` (``.stage``) that the
+run fills through ``.path(name)``. ``commit()`` fsyncs it and makes it current with one atomic
+rename; each top-level output ``DIR/<name>`` is a link of the tool into the current generation
+(``DIR/report.json``, ``DIR/plots/x.png`` read as plain paths). After any kill, failure or
+concurrent run, DIR reads as exactly the previous run's outputs or exactly the new run's; names
+the new run did not write are gone with the old generation; files the tool did not write are
+never touched, and no link the tool did not make is followed (see :mod:`.generation` for the
+layout and the proof, :mod:`.outlock` for the lock, :mod:`.outdir` for the checks before work).
+
+A run that fails or is interrupted before ``commit`` discards its generation: SIGINT raises
 KeyboardInterrupt, SIGTERM / SIGHUP raise :class:`~dualweld_sim.errors.Terminated` once
-:func:`handle_signals` is active, as in the CLI). ``commit`` itself is a critical section: a
-signal arriving while it moves files is held until the whole set is in place, so DIR holds
-either the previous run's outputs or the new ones, never a mix. Files the previous run wrote
-(listed in DIR's ``.dualweld.manifest``) that the new run did not write are removed at commit,
-so DIR never pairs a new report with an old trajectory or video.
-
-Only SIGKILL (or a power cut) can leave a staging folder behind; it is hidden
-(``.dualweld-<pid>-*``) and removed by the next run into the same DIR once that pid is gone.
+:func:`handle_signals` is active, as in the CLI, and ``commit`` holds them (:func:`critical`)
+until it is done. A failure inside ``commit`` before the switch rolls back (DIR unchanged); after
+the switch only the removal of the old generation remains, and a failure there is left to the
+next run.
 """
 from __future__ import annotations
 
 import contextlib
-import json
+import logging
 import os
-import shutil
 import signal
 import tempfile
 import threading
@@ -25,10 +29,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import InputError, Terminated
+from . import generation as gen
 
-STAGE_PREFIX = ".dualweld-"
-#: the files the last committed run wrote into DIR (relative paths, JSON list)
-MANIFEST = ".dualweld.manifest"
+log = logging.getLogger(__name__)
+
+#: DIR-relative path of the committed generation's list of files (for people)
+MANIFEST = f"{gen.TOOL_DIR}/{gen.CURRENT}/{gen.MANIFEST_NAME}"
 #: the signals a run turns into exceptions (and holds during a commit)
 HANDLED_SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None),
                                     getattr(signal, "SIGTERM", None),
@@ -102,105 +108,175 @@ def handle_signals() -> Iterator[None]:
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # exists but not ours (EPERM)
-        return True
-    return True
-
-
-def remove_stale_stages(out_dir: Path) -> list[Path]:
-    """Remove staging folders in out_dir left by runs that were SIGKILLed (their pid is gone)."""
-    removed = []
-    for d in Path(out_dir).glob(STAGE_PREFIX + "*"):
-        pid_text = d.name[len(STAGE_PREFIX):].split("-", 1)[0]
-        if d.is_dir() and pid_text.isdigit() and int(pid_text) != os.getpid() \
-                and not _pid_alive(int(pid_text)):
-            shutil.rmtree(d, ignore_errors=True)
-            removed.append(d)
-    return removed
-
-
-def _read_manifest(out_dir: Path) -> list[str]:
-    try:
-        names = json.loads((out_dir / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return []
-    if not isinstance(names, list):
-        return []
-    safe = []
-    for n in names:  # never touch anything outside out_dir, whatever the manifest says
-        if isinstance(n, str) and n and not Path(n).is_absolute() and ".." not in Path(n).parts:
-            safe.append(n)
-    return safe
-
-
 class StagedOutput:
-    """A staging folder inside ``out_dir``; ``commit()`` moves its files over ``out_dir``'s."""
+    """A new generation of DIR's outputs; ``commit()`` makes it DIR's current one atomically.
 
-    def __init__(self, out_dir: Path):
+    Holds DIR's lock from construction to the end of ``commit()`` / ``discard()`` (a run that
+    finds it held waits up to DUALWELD_LOCK_WAIT_S, default 600 s, then raises InputError).
+    """
+
+    def __init__(self, out_dir: Path, lock_wait_s: float | None = None):
         self.out_dir = Path(out_dir)
+        self._dfd = self._tfd = self._lock = None
+        self._gen: str | None = None
+        self._external: list[tuple[str, Path]] = []   # (temporary file, destination)
         try:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
-            remove_stale_stages(self.out_dir)
-            self.stage = Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{os.getpid()}-",
-                                               dir=self.out_dir))
+            self._open(lock_wait_s)
         except OSError as exc:
+            self._close()
             raise InputError(f"cannot write outputs into {self.out_dir}: "
                              f"{exc.strerror or exc}") from None
+        except BaseException:
+            self._close()
+            raise
+
+    def _open(self, lock_wait_s: float | None) -> None:
+        from . import outdir, outlock
+
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self._real = outdir.real_dir(self.out_dir)
+        if gen.TOOL_DIR in self._real.parts:
+            raise InputError(f"--out {self.out_dir}: is inside a {gen.TOOL_DIR} folder")
+        self._dfd = os.open(self._real, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+        self._tfd = gen.open_tool_dir(self._dfd, self.out_dir, create=True)
+        self._lock = outlock.acquire(self._tfd, self.out_dir,
+                                     outlock.wait_s() if lock_wait_s is None else lock_wait_s)
+        current = gen.read_current(self._tfd, self.out_dir)
+        gen.remove_leftovers(self._tfd, keep={current} if current else set())
+        name = gen.new_gen_name()
+        os.mkdir(name, 0o777, dir_fd=self._tfd)
+        self._gen = name
+        self.stage = self._real / gen.TOOL_DIR / name
 
     def path(self, name: str) -> Path:
-        p = self.stage / name
+        """``name`` (relative, POSIX) inside the generation; its folders are made."""
+        rel = Path(name)
+        if rel.is_absolute() or not rel.parts or ".." in rel.parts or gen.reserved(rel.parts[0]):
+            raise ValueError(f"not an output name: {name!r}")
+        p = self.stage / rel
         p.parent.mkdir(parents=True, exist_ok=True)
         return p
 
+    def add_file(self, dest: Path, text: str) -> None:
+        """Write ``text`` to ``dest`` together with the outputs (for --junit): staged as an
+        output when ``dest`` is directly in DIR; else written now to a temporary file beside
+        ``dest`` (fsynced) and renamed onto it right after the switch (a kill between the two
+        renames leaves the previous ``dest`` and that temporary file)."""
+        dest = Path(dest)
+        parent = Path(os.path.realpath(dest.parent))
+        if parent == self._real:
+            self.path(dest.name).write_text(text, encoding="utf-8")
+            return
+        if self._real in parent.parents or gen.TOOL_DIR in parent.parts or \
+                gen.reserved(dest.name):
+            raise InputError(f"--junit {dest}: overlaps --out {self.out_dir}'s files")
+        parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.dualweld-", suffix=".tmp", dir=parent)
+        self._external.append((tmp, parent / dest.name))
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)
+
     def commit(self) -> list[Path]:
-        """Move every staged file into out_dir and drop the previous run's leftovers, as one
-        step as far as SIGINT / SIGTERM go; remove the stage. Returns the files written."""
+        """Make the generation DIR's current one (see the module): returns DIR/<file> for
+        each file written. Signals are held until it is done."""
+        if self._gen is None:
+            raise RuntimeError("commit after commit or discard")
+        dfd, tfd, new = self._dfd, self._tfd, self._gen
         with critical():
-            old = _read_manifest(self.out_dir)
-            moved, names = [], []
-            for src in sorted(self.stage.rglob("*")):
-                if src.is_file():
-                    rel = src.relative_to(self.stage)
-                    dst = self.out_dir / rel
-                    dst.parent.mkdir(parents=True, exist_ok=True)
-                    os.replace(src, dst)
-                    moved.append(dst)
-                    names.append(rel.as_posix())
-            write_text_atomic(self.out_dir / MANIFEST, json.dumps(names, indent=0) + "\n")
-            for name in sorted(set(old) - set(names)):
-                stale = self.out_dir / name
-                if stale.is_file() and not stale.is_symlink():
-                    stale.unlink()
-                    _remove_empty_parents(stale.parent, self.out_dir)
-            shutil.rmtree(self.stage, ignore_errors=True)
-        return moved
+            made: list[str] = []
+            old = None
+            try:
+                files = gen.seal(tfd, new)
+                gen.write_manifest(tfd, new, files)
+                top = sorted({f.split("/", 1)[0] for f in files} - {gen.MANIFEST_NAME})
+                old = gen.read_current(tfd, self.out_dir)
+                made = gen.add_links(dfd, top, self.out_dir)
+                os.fsync(dfd)
+                gen.switch(tfd, new)                       # the one step readers see
+                for tmp, dest in self._external:
+                    os.replace(tmp, dest)
+                    _fsync_dir(dest.parent)
+            except BaseException:
+                self._roll_back(old, made)
+                raise
+            self._gen = None
+            self._external = []
+            self._tidy(set(top), old)
+            self._close()
+        return [self.out_dir / f for f in files if f != gen.MANIFEST_NAME]
+
+    def _roll_back(self, old: str | None, made: list[str]) -> None:
+        """A commit failed: make ``old`` current again if the switch happened, then drop the
+        new generation. If DIR cannot be switched back, it keeps the new (complete) set."""
+        try:
+            if gen.read_current(self._tfd, self.out_dir) == self._gen:
+                gen.switch(self._tfd, old)
+            gen.remove_links(self._dfd, made)
+        except (OSError, InputError) as exc:
+            log.warning("commit into %s failed and could not be undone (%s); it holds a "
+                        "complete set", self.out_dir, exc)
+            self._gen = None                       # current, or a leftover the next run removes
+        self._drop()
+
+    def _tidy(self, top: set[str], old: str | None) -> None:
+        """After the switch: unlink the links the new generation does not use and remove the
+        old generation. A failure here leaves DIR reading as the new set; the next run tidies."""
+        try:
+            gen.remove_links(self._dfd, gen.stale_links(self._dfd, top))
+            os.fsync(self._dfd)
+            if old is not None:
+                gen.remove_generation(self._tfd, old)
+        except OSError as exc:
+            log.warning("outputs committed; could not remove the previous run's files in %s "
+                        "(%s): the next run will", self.out_dir, exc.strerror or exc)
+
+    def _drop(self) -> None:
+        """Remove the uncommitted generation and temporary files; release the lock."""
+        if self._gen is not None and self._tfd is not None:
+            try:
+                gen.remove_generation(self._tfd, self._gen)
+            except OSError as exc:
+                log.warning("could not remove %s: %s (the next run will)", self.stage, exc)
+        self._gen = None
+        for tmp, _ in self._external:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self._external = []
+        self._close()
+
+    def _close(self) -> None:
+        from . import outlock
+
+        if self._lock is not None:
+            outlock.release(self._lock)
+            self._lock = None
+        for attr in ("_tfd", "_dfd"):
+            fd = getattr(self, attr)
+            if fd is not None:
+                os.close(fd)
+                setattr(self, attr, None)
 
     def discard(self) -> None:
         with critical():
-            shutil.rmtree(self.stage, ignore_errors=True)
+            self._drop()
 
     def __enter__(self) -> "StagedOutput":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if self.stage.exists():
+        if self._gen is not None or self._lock is not None:
             self.discard()
 
 
-def _remove_empty_parents(d: Path, root: Path) -> None:
-    root = root.resolve()
-    d = d.resolve()
-    while d != root and root in d.parents:
-        try:
-            d.rmdir()
-        except OSError:
-            return
-        d = d.parent
+def _fsync_dir(d: Path) -> None:
+    fd = os.open(d, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -211,6 +287,8 @@ def write_text_atomic(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
         replace_new_file(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
