@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from dualweld_sim.errors import Terminated
-from dualweld_sim.report import atomic
+from dualweld_sim.report import generation
 from dualweld_sim.report.atomic import MANIFEST, StagedOutput, handle_signals
 
 HERE = Path(__file__).resolve().parent
@@ -37,11 +37,19 @@ def _env(seed: str) -> dict[str, str]:
 
 
 def snapshot(d: Path) -> dict[str, tuple[bytes, int]]:
-    """Every entry under d (hidden ones too): relative path -> (bytes, inode); dirs -> b''."""
+    """Every entry under d (hidden ones too, the tool's links followed): relative path ->
+    (bytes, inode); dirs -> b''."""
     out = {}
-    for p in sorted(d.rglob("*")):
-        rel = p.relative_to(d).as_posix()
-        out[rel] = (b"" if p.is_dir() else p.read_bytes(), p.stat().st_ino)
+
+    def walk(p: Path, rel: str) -> None:
+        for c in sorted(p.iterdir()):
+            if c.is_dir():
+                out[rel + c.name] = (b"", c.stat().st_ino)
+                walk(c, f"{rel}{c.name}/")
+            else:
+                out[rel + c.name] = (c.read_bytes(), c.stat().st_ino)
+
+    walk(d, "")
     return out
 
 
@@ -83,11 +91,12 @@ def test_outputs_name_no_paths_and_no_times(two_runs):
             assert not re.search(r"\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}", text)
         rep = json.loads((out / "report.json").read_text())
         assert rep["passed"] is True
-        manifest = json.loads((out / MANIFEST).read_text())
+        manifest = json.loads((out / MANIFEST).read_text())["files"]
         assert "report.json" in manifest and "plots/tool_paths.png" in manifest
+        current = out / ".dualweld" / "current"
         assert sorted(manifest) == sorted(
-            p.relative_to(out).as_posix() for p in out.rglob("*")
-            if p.is_file() and p.name != MANIFEST)
+            p.relative_to(current).as_posix() for p in current.rglob("*")
+            if p.is_file() and p.name != generation.MANIFEST_NAME)
 
 
 def _start_and_wait(out: Path, until, *scene: str) -> tuple[subprocess.Popen, Path, Path]:
@@ -111,8 +120,15 @@ def _finish(p: subprocess.Popen, so: Path, se: Path) -> tuple[str, str]:
 
 
 def _copy_previous(two_runs, dst: Path) -> dict[str, tuple[bytes, int]]:
-    shutil.copytree(two_runs[0][3], dst)
+    shutil.copytree(two_runs[0][3], dst, symlinks=True)   # the tool's links stay links
     return snapshot(dst)
+
+
+def _generations(out: Path) -> list[Path]:
+    """The generation folders in out other than the current one (a run's new or a leftover)."""
+    tool = out / ".dualweld"
+    current = os.readlink(tool / "current") if (tool / "current").is_symlink() else None
+    return [g for g in tool.glob("gen-*") if g.name != current]
 
 
 def test_sigterm_while_simulating_leaves_previous_outputs(two_runs, tmp_path):
@@ -150,8 +166,8 @@ def test_signal_while_writing_outputs_leaves_previous_outputs(two_runs, tmp_path
     out = tmp_path / "out"
     before = _copy_previous(two_runs, out)
 
-    def writing(err: str) -> bool:  # the stage holds a finished file: outputs being written
-        return any(f.is_file() for s in out.glob(".dualweld-*") for f in s.rglob("*"))
+    def writing(err: str) -> bool:  # the new generation holds a file: outputs being written
+        return any(f.is_file() for s in _generations(out) for f in s.rglob("*"))
 
     p, fo, fe = _start_and_wait(out, writing)
     p.send_signal(sig)
@@ -160,7 +176,7 @@ def test_signal_while_writing_outputs_leaves_previous_outputs(two_runs, tmp_path
     assert se.strip().splitlines()[-1] == last
     assert "Traceback" not in se and "outputs in" not in so
     assert snapshot(out) == before                             # same bytes, same inodes
-    assert not list(out.glob(".dualweld-*"))
+    assert not _generations(out)
 
 
 def test_failed_run_replaces_the_whole_output_set(two_runs, tmp_path, capsys):
@@ -178,10 +194,13 @@ def test_failed_run_replaces_the_whole_output_set(two_runs, tmp_path, capsys):
                                 "spot_mm = [4000.0, 0.0, 300.0]"))
     assert main(["run", str(far), "--out", str(out), "--no-video"]) == 1
     capsys.readouterr()
-    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*"))
-    assert left == [MANIFEST, "model.xml", "notes.txt", "report.json", "report.md"]
+    left = sorted(p.name for p in out.iterdir() if p.exists())   # dangling links: gone too
+    assert left == [".dualweld", "model.xml", "notes.txt", "report.json", "report.md"]
+    assert sorted(p.name for p in out.iterdir()) == left
     assert json.loads((out / "report.json").read_text())["failure"]["cause"] == "reach"
-    assert json.loads((out / MANIFEST).read_text()) == ["model.xml", "report.json", "report.md"]
+    assert json.loads((out / MANIFEST).read_text())["files"] == ["model.xml", "report.json",
+                                                                 "report.md"]
+    assert not _generations(out)
 
 
 # --- the staging folder itself ---------------------------------------------------------------
@@ -195,47 +214,49 @@ def test_signal_outside_commit_discards_the_stage(tmp_path):
             time.sleep(1)                                       # the handler raises here
             pytest.fail("SIGTERM did not interrupt")
     assert info.value.signum == signal.SIGTERM
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".dualweld", "report.json"]
+    assert sorted(p.name for p in (tmp_path / ".dualweld").iterdir()) == ["lock"]
     assert (tmp_path / "report.json").read_text() == "previous"
     assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL   # handlers restored
 
 
 def test_signal_during_commit_is_held_until_the_set_is_complete(tmp_path, monkeypatch):
-    replace = os.replace
+    fsync = os.fsync
     calls = []
 
-    def replace_and_signal(src, dst):
-        calls.append(Path(dst).name)
+    def fsync_and_signal(fd):
+        calls.append(fd)
         if len(calls) == 1:
-            os.kill(os.getpid(), signal.SIGTERM)                # arrives after the first move
+            os.kill(os.getpid(), signal.SIGTERM)                # arrives at the first fsync
             time.sleep(0.05)
-        replace(src, dst)
+        fsync(fd)
 
-    monkeypatch.setattr(atomic.os, "replace", replace_and_signal)
+    monkeypatch.setattr(generation.os, "fsync", fsync_and_signal)
     with handle_signals(), pytest.raises(Terminated):
         with StagedOutput(tmp_path) as st:
             for name in ("a.csv", "b.csv", "plots/c.png"):
                 st.path(name).write_text(name)
             st.commit()
-    assert calls[:3] == ["a.csv", "b.csv", "c.png"]             # every move went through
+    assert len(calls) > 5                                       # the commit went on
     for name in ("a.csv", "b.csv", "plots/c.png"):
         assert (tmp_path / name).read_text() == name
-    assert not list(tmp_path.glob(".dualweld-*"))
+    assert not _generations(tmp_path)
 
 
-def test_stage_of_a_sigkilled_run_is_removed_by_the_next(tmp_path):
-    dead = subprocess.Popen([sys.executable, "-c", "pass"])
-    dead.wait()
-    stale = tmp_path / f".dualweld-{dead.pid}-x1"
-    live = tmp_path / f".dualweld-{os.getppid()}-x2"            # a running process's stage
-    for d in (stale, live):
-        d.mkdir()
-        (d / "trajectory.csv").write_text("partial")
+def test_generation_of_a_sigkilled_run_is_removed_by_the_next(tmp_path):
     with StagedOutput(tmp_path) as st:
         st.path("report.json").write_text("{}")
         st.commit()
-    assert not stale.exists() and live.exists()
-    assert (tmp_path / "report.json").read_text() == "{}"
+    stale = tmp_path / ".dualweld" / ("gen-" + "0" * 32)        # what a SIGKILLed run leaves
+    stale.mkdir()
+    (stale / "trajectory.csv").write_text("partial")
+    lookalike = tmp_path / ".dualweld-999999-x2"                 # a user's, or an old version's
+    lookalike.mkdir()
+    with StagedOutput(tmp_path) as st:
+        st.path("report.json").write_text("[]")
+        st.commit()
+    assert not stale.exists() and lookalike.exists() and not _generations(tmp_path)
+    assert (tmp_path / "report.json").read_text() == "[]"
 
 
 def test_output_folder_that_cannot_be_made_is_bad_input(tmp_path):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 import mujoco
@@ -43,7 +44,9 @@ def test_seam2_passes_every_check_and_meets_the_targets(seam2_out):
     for p in ("r1_displacement", "r1_velocity", "r1_acceleration", "r2_displacement",
               "r2_velocity", "r2_acceleration", "tool_paths"):
         assert (out / "plots" / f"{p}.png").stat().st_size > 1000
-    assert not list(out.glob(".dualweld-*")), "staging folder left behind"
+    tool = sorted(p.name for p in (out / ".dualweld").iterdir())
+    assert tool[:2] == ["current", "gen-" + tool[1][4:]] and tool[2:] == ["lock"], tool
+    assert os.readlink(out / ".dualweld" / "current") == tool[1]   # no generation left behind
 
 
 def test_outputs_replay_in_plain_mujoco(seam2_out):

@@ -142,7 +142,11 @@ class StagedOutput:
         self._lock = outlock.acquire(self._tfd, self.out_dir,
                                      outlock.wait_s() if lock_wait_s is None else lock_wait_s)
         current = gen.read_current(self._tfd, self.out_dir)
-        gen.remove_leftovers(self._tfd, keep={current} if current else set())
+        try:
+            gen.remove_leftovers(self._tfd, keep={current} if current else set())
+        except OSError as exc:
+            log.warning("could not remove what an earlier run left in %s: %s", self.out_dir,
+                        exc.strerror or exc)
         name = gen.new_gen_name()
         os.mkdir(name, 0o777, dir_fd=self._tfd)
         self._gen = name

@@ -10,11 +10,14 @@ later run lock a new file while an older one still holds the old).
 from __future__ import annotations
 
 import fcntl
+import logging
 import os
 import time
 from pathlib import Path
 
 from ..errors import InputError
+
+log = logging.getLogger(__name__)
 
 LOCK_NAME = "lock"
 #: how long a finished run waits for another run's commit before giving up (exit 2)
@@ -45,12 +48,16 @@ def acquire(tool_fd: int, shown: Path, timeout_s: float) -> int:
     fd = os.open(LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666,
                  dir_fd=tool_fd)
     t_end = time.monotonic() + timeout_s
+    waited = False
     try:
         while True:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 return fd
             except BlockingIOError:
+                if not waited:
+                    log.warning("waiting for another dualweld run writing into %s", shown)
+                    waited = True
                 if time.monotonic() >= t_end:
                     raise InputError(busy_message(shown) + f" (waited {timeout_s:.0f} s; "
                                      "nothing written)") from None
