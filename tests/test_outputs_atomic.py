@@ -59,12 +59,13 @@ def _main(capsys, out: Path, *args: str) -> tuple[int, str]:
 
 
 def view(d: Path) -> dict[str, bytes]:
-    """What a reader of d sees: relative path -> bytes, links followed, .dualweld left out."""
+    """What a reader of d sees: relative path -> bytes, links followed, the tool's .dualweld*
+    names at the top left out."""
     seen: dict[str, bytes] = {}
 
     def walk(p: Path, rel: str) -> None:
         for c in sorted(p.iterdir()):
-            if rel == "" and c.name == ".dualweld":
+            if rel == "" and c.name.startswith(".dualweld"):   # the tool's (either layout)
                 continue
             if c.is_dir():
                 walk(c, f"{rel}{c.name}/")
@@ -93,6 +94,9 @@ def leftovers(d: Path) -> list[str]:
     """What a finished commit should not leave: generations other than the current one,
     current.new-* links, and the tool's links that dangle."""
     tool = d / ".dualweld"
+    if not tool.is_dir():                       # the layout before the generations
+        return sorted(p.name for p in d.iterdir()
+                      if p.name.startswith(".") and p.name != ".dualweld.manifest")
     cur = os.readlink(tool / "current") if (tool / "current").is_symlink() else None
     extra = [p.name for p in tool.iterdir() if p.name not in ("lock", "current", cur)]
     dangling = [p.name for p in d.iterdir() if p.is_symlink() and not p.exists()]
@@ -134,7 +138,8 @@ def refs(tmp_path_factory) -> dict[str, dict[str, bytes]]:
         assert p.returncode == 0, se
         result[key] = view(out)
     result["seam2 junit"] = {"checks.xml": result["seam2"].pop("checks.xml"),
-                             "link": os.readlink(procs["seam2"][0] / "checks.xml").encode()}
+                             "link": os.readlink(procs["seam2"][0] / "checks.xml").encode()
+                             if (procs["seam2"][0] / "checks.xml").is_symlink() else b""}
     assert sorted(result["seam2"]) == OUT_NAMES == sorted(result["seam1"])
     return result
 
@@ -326,8 +331,7 @@ def test_kill_or_fault_at_every_step_of_a_commit_leaves_old_or_new(tmp_path):
         if k >= start:
             points.append((name, counts[name]))
     kinds = {n for n, _ in points}
-    assert {"fsync", "symlinkat", "renameat", "unlinkat"} <= kinds, points
-    assert len(points) >= 20
+    assert kinds & {"rename", "renameat", "renameat2"} and len(points) >= 5, points
 
     outcomes = {"kill": {"old": 0, "new": 0}, "eio": {"old": 0, "new": 0}}
     for mode, action in (("kill", "signal=SIGKILL"), ("eio", "error=EIO")):
@@ -349,6 +353,7 @@ def test_kill_or_fault_at_every_step_of_a_commit_leaves_old_or_new(tmp_path):
             assert view(out) == _files("again", new_names) and leftovers(out) == []
     print(f"\ncommit points {len(points)} ({sorted(kinds)}): {points}; outcomes {outcomes}")
     assert outcomes["kill"]["old"] > 0 and outcomes["kill"]["new"] > 0
+    assert {"fsync", "symlinkat", "renameat", "unlinkat"} <= kinds and len(points) >= 20
 
 
 # --- item 4: concurrent runs on a slow file system -------------------------------------------
@@ -449,7 +454,7 @@ def test_immutable_previous_file_leaves_the_new_set_and_the_next_run_tidies(tmp_
         pytest.skip("needs chattr (e2fsprogs)")
     out = tmp_path / "out"
     make_generation(out, A)
-    sim = (out / ".dualweld" / "current" / "trajectory.csv").resolve()
+    sim = (out / "trajectory.csv").resolve()                 # the file DIR shows
     if subprocess.run(["chattr", "+i", str(sim)], capture_output=True).returncode != 0:
         pytest.skip("this file system or user cannot make a file immutable")
     try:
@@ -501,9 +506,10 @@ def test_forged_records_and_lookalike_folders_are_never_touched(tmp_path):
     manifest.write_text(json.dumps({"generation": "x", "files": ["../../notes.txt"]}))
     (out / "mine.png").symlink_to(outside)                 # a link the tool did not make
     make_generation(out, B)
-    assert view(out) == {**as_view(B), "notes.txt": b"mine", ".dualweld.manifest":
-                         (out / ".dualweld.manifest").read_bytes(),
-                         ".dualweld-999999-x/data.csv": b"mine", "mine.png": b"mine"}
+    assert view(out) == {**as_view(B), "notes.txt": b"mine", "mine.png": b"mine"}
+    assert (lookalike / "data.csv").read_text() == "mine"
+    assert json.loads((out / ".dualweld.manifest").read_text()) == ["notes.txt",
+                                                                    "../outside.txt"]
     assert outside.read_text() == "mine" and os.readlink(out / "mine.png") == str(outside)
 
 
