@@ -381,30 +381,40 @@ def test_a_run_that_finds_the_lock_held_waits_and_then_commits(tmp_path):
 @pytest.mark.skipif(shutil.which("strace") is None,
                     reason="needs strace (Debian: apt-get install -y strace) to slow renames")
 def test_concurrent_runs_with_slow_renames_end_with_one_whole_run(tmp_path, refs):
-    """Seam 1 on a slow file system (each rename 1 s, each fsync 0.5 s: its commit holds the
-    lock for seconds) and seam 2 started at the same moment: seam 2 waits for the lock, then
-    commits; DIR ends as seam 2's whole set."""
+    """Two runs of seam 2 into one DIR, told apart by their --junit names in it. Run a is on a
+    slow file system (each rename 1 s, each fsync 0.5 s: its commit holds the lock ~7 s); run
+    b starts once a has planned, so b's work ends while a commits: b waits for the lock (or, if
+    a already holds it when b starts, refuses with exit 2). DIR ends as one whole run's set."""
     out = tmp_path / "out"
-    slow = ("strace", "-f", "-qq", "--seccomp-bpf", "-o", os.devnull, "-e", "trace=none",
+    slow = ("strace", "-f", "-qq", "--seccomp-bpf", "-o", os.devnull,
+            "-e", "trace=rename,renameat,renameat2,fsync",      # only these stop: the delays
             "-e", "inject=rename,renameat,renameat2:delay_enter=1000000",
             "-e", "inject=fsync:delay_enter=500000")
-    procs = [subprocess.Popen([*prefix, *_run_cmd(out, scene)], env=_env(), cwd=tmp_path,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for prefix, scene in ((slow, SEAM1), ((), SEAM2))]
-    res = [(p.returncode, so, se) for p in procs for so, se in [p.communicate(timeout=300)]]
-    codes = [c for c, _, _ in res]
-    for c, _, se in res:
-        assert c in (0, 2), se
-        if c == 2:
-            assert "another dualweld run is writing into it" in se.strip().splitlines()[-1]
-    assert 0 in codes
+    procs, errs = [], []
+    for k, prefix in (("a", slow), ("b", ())):
+        err = tmp_path / f"{k}.err"
+        with open(err, "w") as fe:
+            procs.append(subprocess.Popen(
+                [*prefix, *_run_cmd(out, SEAM2, "--junit", str(out / f"{k}.xml"))], env=_env(),
+                cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=fe))
+        errs.append(err)
+        t0 = time.monotonic()
+        while k == "a" and "planned" not in err.read_text():
+            assert procs[0].poll() is None and time.monotonic() - t0 < 120, err.read_text()
+            time.sleep(0.02)
+    codes = [p.wait(timeout=300) for p in procs]
+    stderr = [e.read_text() for e in errs]
+    waited = ["waiting for another dualweld run" in se for se in stderr]
+    print(f"\nexit codes {codes}; waited on the lock {waited}")
+    assert codes[0] == 0 and codes[1] in (0, 2), stderr
+    if codes[1] == 2:
+        assert "another dualweld run is writing into it" in stderr[1].strip().splitlines()[-1]
     v = view(out)
-    assert same_run(v, refs["seam2"]) or same_run(v, refs["seam1"]), sorted(v)
+    junits = sorted(n for n in v if n in ("a.xml", "b.xml"))
+    assert junits == (["b.xml"] if codes[1] == 0 else ["a.xml"]), sorted(v)   # the last, whole
+    assert b"testcase" in v.pop(junits[0]) and same_run(v, refs["seam2"]), sorted(v)
     assert leftovers(out) == []
-    waited = ["waiting for another dualweld run" in se for _, _, se in res]
-    print(f"\nexit codes {codes}; waited on the lock {waited}; "
-          f"DIR holds {'seam 2' if same_run(v, refs['seam2']) else 'seam 1'}")
-    assert waited == [False, True] and codes == [0, 0] and same_run(v, refs["seam2"])
+    assert waited == [False, True] or codes[1] == 2            # the runs did overlap
 
 
 # --- item 5: a commit that fails half-way rolls back; exit 2 means nothing written ----------
