@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from .planning.plan import Plan
-from .report.atomic import StagedOutput, write_text_atomic
+from .report.atomic import StagedOutput
 from .report.junit import junit_xml
 from .report.summary import build_report, write_report
 from .report.tables import write_joint_table, write_seam_table
@@ -81,10 +81,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
         run_info = {"scene file": sc.path.name, **rec.analysis.info,
                     **{k: f"{v:.2f}" for k, v in rec.timings.items()}}
         write_report(stage.stage, rec.report, run_info)
-        junit_elsewhere = stage_junit(stage, out_dir, choice.junit, rec.report)
-        files = stage.commit()
-    write_junit(junit_elsewhere, rec.report)
-    return files
+        if choice.junit is not None:  # committed with the outputs (StagedOutput.add_file)
+            stage.add_file(choice.junit, junit_xml(rec.report))
+        return stage.commit()
 
 
 def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_dir: Path,
@@ -114,25 +113,7 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
                 plot_plan_joints(plan, joints, stage.path("plots"),
                                  title=f"planned up to the failure at {f.time:.2f} s")
         write_report(stage.stage, report, {"scene file": scene.path.name})
-        junit_elsewhere = stage_junit(stage, out_dir, choice.junit, report)
+        if choice.junit is not None:
+            stage.add_file(choice.junit, junit_xml(report))
         stage.commit()
-    write_junit(junit_elsewhere, report)
     return report
-
-
-def stage_junit(stage: StagedOutput, out_dir: Path, junit: Path | None, report: dict
-                ) -> Path | None:
-    """--junit: staged with the other outputs when it names ``DIR/junit.xml``; else the path
-    to write once the outputs are in place (see :func:`write_junit`)."""
-    if junit is None:
-        return None
-    if Path(junit).resolve() == (Path(out_dir) / "junit.xml").resolve():
-        stage.path("junit.xml").write_text(junit_xml(report), encoding="utf-8")
-        return None
-    return Path(junit)
-
-
-def write_junit(path: Path | None, report: dict) -> None:
-    """Write the JUnit XML outside the output folder (temporary file, then rename)."""
-    if path is not None:
-        write_text_atomic(path, junit_xml(report))

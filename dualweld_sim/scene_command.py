@@ -29,10 +29,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def describe(sc) -> dict:
     """What a loaded scene resolves to (plain numbers: mm, deg, s): the envelope, then what its
     cell kind says of itself."""
-    from . import cells
+    from . import cells, resources
 
     kind = cells.get(sc.cell)
+    models = [str(resources.model_file(rel)) for rel in kind.model_files(sc)]  # exit 2 if gone
     return {"scene": sc.name, "cell": kind.name, "file": sc.path.name, **kind.describe(sc),
+            "models": models,
             "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
                        "fps": sc.output.fps, "plots": sc.output.plots}}
 

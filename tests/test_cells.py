@@ -213,3 +213,21 @@ def test_robots_registry_knows_every_robot_of_every_cell():
     assert robots.get("fdv8").n == 6
     assert set(robots.names(cell="my2019_positioner")) == {"fdv8"}
     assert "fdv8" not in robots.names(cell="zhang2012")
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_scene_check_names_its_models_and_fails_when_one_is_missing(kind, tmp_path, monkeypatch,
+                                                                   capsys):
+    from dualweld_sim import resources
+    from dualweld_sim.cli import main
+
+    src = _example(kind)
+    assert main(["scene", "check", str(src), "--json"]) == 0
+    import json
+
+    models = json.loads(capsys.readouterr().out)["models"]
+    assert models and all(Path(m).is_file() for m in models)
+    monkeypatch.setattr(resources, "models_dir", lambda: tmp_path / "no_models")
+    assert main(["scene", "check", str(src)]) == 2
+    err = capsys.readouterr().err
+    assert "is missing" in err and Path(models[0]).name in err

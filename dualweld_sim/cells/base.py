@@ -102,6 +102,10 @@ class CellKind(Protocol):
     def resolve(self, read: Any) -> Any:
         """The task the planner takes, with calibration, meshes and seams resolved."""
 
+    def model_files(self, task: Any) -> list[str]:
+        """The bundled model files the cell's model is built from (paths under models/, as
+        ``resources.model_file`` takes them)."""
+
     def build_model(self, task: Any) -> CellModel:
         """The cell's MuJoCo model."""
 

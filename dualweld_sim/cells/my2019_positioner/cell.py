@@ -36,6 +36,12 @@ class PositionerCell:
     def resolve(self, read: PositionerRead) -> PositionerScene:
         return scene_tables.resolve(read)
 
+    def model_files(self, task: PositionerScene) -> list[str]:
+        from .model import ARM_MODEL, POSITIONER_MODEL, TILT_ROTATE_MODEL
+
+        return [ARM_MODEL, TILT_ROTATE_MODEL if task.positioner == "tilt_rotate_2axis"
+                else POSITIONER_MODEL]
+
     def build_model(self, task: PositionerScene) -> CellModel:
         from .planner import workpiece_parts
         from .model import (MeshParts, PositionerCellSpec, TubeWorkpiece,

@@ -36,6 +36,11 @@ class ZhangCell:
     def resolve(self, read: ZhangRead) -> ZhangScene:
         return scene_tables.resolve(read)
 
+    def model_files(self, task: ZhangScene) -> list[str]:
+        from .model import ARM_MODEL
+
+        return [ARM_MODEL]
+
     def build_model(self, task: ZhangScene) -> CellModel:
         from .model import BentPipe, ZhangCellSpec, build_spec
 
