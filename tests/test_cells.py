@@ -231,3 +231,33 @@ def test_scene_check_names_its_models_and_fails_when_one_is_missing(kind, tmp_pa
     assert main(["scene", "check", str(src)]) == 2
     err = capsys.readouterr().err
     assert "is missing" in err and Path(models[0]).name in err
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_key_in_the_wrong_table_says_where_it_belongs(kind, edit):
+    """e.g. [clik] dt_s of an older positioner scene: the plan step is [motion] dt_s now."""
+    msg = _refused(edit(_example(kind), "output", "timestep_s", "0.002"))
+    assert '[output] unknown key "timestep_s"; it belongs in [sim]' in msg
+
+
+def test_bundled_scenes_by_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no file of that name here
+    sc = scene.load("zhang2012_seam1")
+    assert sc.name == "zhang2012_seam1" and sc.path.name == "zhang2012_seam1.toml"
+    assert scene.load("fdv8_tee_saddle").cell == "my2019_positioner"
+    with pytest.raises(InputError, match="nor a bundled scene; did you mean zhang2012_seam3"):
+        scene.load("zhang2012_seam9")
+
+
+def test_a_copied_scene_names_every_missing_file_at_once(tmp_path):
+    """Copied out of the bundled scenes with its data renamed: one message, every file."""
+    src = (REPO / "scenes" / "zhang2012_tee_saddle.toml").read_text()
+    bad = src.replace("zhang2012_calibration.csv", "no_such_calibration.csv") \
+        .replace("tee_main.stl", "no_such_main.stl")
+    p = tmp_path / "copy.toml"
+    p.write_text(bad)
+    msg = _refused(p)
+    assert "2 files not found" in msg
+    assert "no_such_calibration.csv" in msg and "no_such_main.stl" in msg
+    p.write_text(src)  # as bundled: its data is found among the bundled files
+    assert scene.load(p).parts.meshes

@@ -130,6 +130,9 @@ class SceneReader:
             if key not in valid:
                 near = difflib.get_close_matches(key, sorted(valid), n=1)
                 hint = f"; did you mean {show(near[0])}?" if near else ""
+                home = [t for t, keys in self.schema.items() if t and t != table and key in keys]
+                if home and not near:  # a key of another table, e.g. a scene of an older version
+                    hint = f"; it belongs in [{home[0]}]"
                 where = table or "top level"
                 raise self.fail(where, f"unknown key {show(key)}{hint} "
                                 f"(valid: {', '.join(sorted(valid))})", key)
