@@ -261,3 +261,17 @@ def test_a_copied_scene_names_every_missing_file_at_once(tmp_path):
     assert "no_such_calibration.csv" in msg and "no_such_main.stl" in msg
     p.write_text(src)  # as bundled: its data is found among the bundled files
     assert scene.load(p).parts.meshes
+
+
+def test_the_two_robot_model_is_the_scene_robot_or_the_run_stops():
+    """The cell's MJCF arms are the Table-1 arm: a scene naming another robot must not be
+    simulated as that arm (it was, silently, 2.3 m off); the URDF twin of the arm passes."""
+    import dataclasses
+
+    from dualweld_sim.sim.flange_check import ModelMismatch
+
+    kind = cells.get("zhang2012")
+    sc = scene.load("zhang2012_seam2")
+    kind.build_model(dataclasses.replace(sc, robot_model="zhang2012_arm_urdf"))
+    with pytest.raises(ModelMismatch, match=r"r1 \(ur5e\).*not built from this robot"):
+        kind.build_model(dataclasses.replace(sc, robot_model="ur5e"))

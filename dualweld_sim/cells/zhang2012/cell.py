@@ -63,7 +63,9 @@ class ZhangCell:
                              pedestal_height=task.pedestal_height, **extra)
         spec = build_spec(cell)
         spec.option.timestep = task.timestep
-        return CellModel(spec, spec.compile())
+        model = spec.compile()
+        _check_arms(model, task)
+        return CellModel(spec, model)
 
     def joints(self, task: ZhangScene) -> JointSet:
         lim = robots.get(task.robot_model).limits
@@ -106,6 +108,17 @@ class ZhangCell:
         from .describe import describe
 
         return describe(task)
+
+
+def _check_arms(model: mujoco.MjModel, task: ZhangScene) -> None:
+    """Both arms of the model are the scene's robot: flange sites against its FK (R1 = world,
+    R2 at T_R1_R2); ModelMismatch (exit 3) otherwise."""
+    from ...sim.flange_check import check_flange
+
+    arm = robots.get(task.robot_model)
+    for k, (robot, T_base) in enumerate((("r1", np.eye(4)), ("r2", task.T_R1_R2))):
+        check_flange(model, JOINT_NAMES[6 * k:6 * k + 6], f"{robot}/flange", arm.fk, T_base,
+                     arm.limits.lower, arm.limits.upper, f"{robot} ({task.robot_model})")
 
 
 KIND = ZhangCell()
