@@ -194,6 +194,46 @@ def _dyn(joint, attr: str) -> float:
         return 0.0
 
 
+def _non_finite(v) -> bool:
+    """True if ``v`` (a number, an array or None) holds a NaN or infinite value."""
+    if v is None:
+        return False
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return not bool(np.all(np.isfinite(a)))
+
+
+def _refuse_non_finite(robot, where: str) -> None:
+    """InputError naming the element of the first NaN or infinite number: a joint's origin,
+    axis, limits or dynamics, a link's inertial origin, mass or inertia, a visual's or
+    collision's origin."""
+    for j in robot.joints:
+        items = [("<origin>", j.origin), ("<axis>", j.axis)]
+        if j.limit is not None:
+            items += [(f"<limit {a}>", getattr(j.limit, a, None))
+                      for a in ("lower", "upper", "velocity", "effort")]
+        if j.dynamics is not None:
+            items += [(f"<dynamics {a}>", getattr(j.dynamics, a, None))
+                      for a in ("damping", "friction")]
+        for what, v in items:
+            if _non_finite(v):
+                raise InputError(f"{where}: joint {j.name!r} {what} has a NaN or infinite "
+                                 "value")
+    for lk in robot.links:
+        items = []
+        if lk.inertial is not None:
+            items += [("<inertial> <origin>", lk.inertial.origin),
+                      ("<inertial> <mass>", lk.inertial.mass),
+                      ("<inertial> <inertia>", lk.inertial.inertia)]
+        for kind in ("visuals", "collisions"):
+            items += [(f"<{kind[:-1]}> <origin>", e.origin) for e in getattr(lk, kind, ()) or ()]
+        for what, v in items:
+            if _non_finite(v):
+                raise InputError(f"{where}: link {lk.name!r} {what} has a NaN or infinite value")
+
+
 def parse_chain(source: str | Path, base_link: str | None = None, tool_link: str | None = None
                 ) -> tuple[UrdfChain, dict]:
     """Read the serial chain of a 6-axis arm from a URDF file.
@@ -206,6 +246,7 @@ def parse_chain(source: str | Path, base_link: str | None = None, tool_link: str
     urdf = _load_urdf(source)
     robot = urdf.robot
     where = f"URDF {Path(source).name!r}"
+    _refuse_non_finite(robot, where)
     links = [lk.name for lk in robot.links]
     link_set = set(links)
     joints = list(robot.joints)

@@ -8,6 +8,7 @@ supplies only how many joints ``max_accel_deg_s2`` has and its default values. S
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -98,13 +99,39 @@ def read_envelope(r: SceneReader, n_accel: int, accel_default_deg_s2: list[float
     """Read and validate the envelope tables (the reader's schema must include them)."""
     sc = r.table("scene", required=False)
     p = r.path
-    return Envelope(name=r.text_line("scene", sc, "name", p.stem),
-                    path=p.resolve(),
-                    description=r.string("scene", sc, "description", ""),
-                    motion=_motion(r, n_accel, accel_default_deg_s2),
-                    limits=_limits(r), output=_output(r),
-                    timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
-                                      0.002, lo=1e-5, hi=0.01))
+    env = Envelope(name=r.text_line("scene", sc, "name", p.stem),
+                   path=p.resolve(),
+                   description=r.string("scene", sc, "description", ""),
+                   motion=_motion(r, n_accel, accel_default_deg_s2),
+                   limits=_limits(r), output=_output(r),
+                   timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
+                                     0.002, lo=1e-5, hi=0.01))
+    _check_steps(r, env.motion.dt, env.timestep)
+    return env
+
+
+#: how far (s) a plan step may be from a whole number of MuJoCo steps (the simulation's test)
+STEP_TOL_S = 1e-9
+
+
+def _check_steps(r: SceneReader, dt: float, timestep: float) -> None:
+    """The plan step ``[motion] dt_s`` must be a whole number (>= 1) of MuJoCo time steps
+    ``[sim] timestep_s``: the servo holds each plan sample's set-point for whole steps."""
+    sub = round(dt / timestep)
+    if sub >= 1 and abs(sub * timestep - dt) <= STEP_TOL_S:
+        return
+    lo, hi = max(1, math.floor(dt / timestep)), max(1, math.ceil(dt / timestep))
+    near = sorted({f"{k * timestep:.6g}" for k in (lo, hi)})
+    div = sorted({f"{dt / k:.6g}" for k in (lo, hi) if dt / k <= 0.01})
+    mo, si = r.data.get("motion", {}), r.data.get("sim", {})
+    ts_line = r.line_of("sim", "timestep_s") if "timestep_s" in si else None
+    ts_at = f" (line {ts_line})" if ts_line else "" if "timestep_s" in si else " (the default)"
+    dt_at = "" if "dt_s" in mo else " (the default)"
+    raise r.fail("motion", f"dt_s = {dt:g}{dt_at} must be a whole multiple of [sim] timestep_s "
+                 f"= {timestep:g}{ts_at}: the plan step is held for whole MuJoCo steps; for this "
+                 f"timestep_s, dt_s = {' or '.join(near)}"
+                 + (f"; for this dt_s, timestep_s = {' or '.join(div)}" if div else ""),
+                 "dt_s" if "dt_s" in mo else None)
 
 
 def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> MotionSpec:

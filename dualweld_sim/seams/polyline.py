@@ -53,6 +53,7 @@ from scipy.interpolate import BSpline, CubicSpline, splprep
 from ..errors import InputError
 from ..textfiles import read_data_lines
 from .base import SeamFrames, resample_arclength
+from .blas_threads import one_blas_thread
 
 log = logging.getLogger(__name__)
 
@@ -60,6 +61,8 @@ log = logging.getLogger(__name__)
 POINT_COLUMNS = ("x_mm", "y_mm", "z_mm")
 NORMAL_COLUMNS = ("nx", "ny", "nz")
 MAX_CSV_BYTES = 50_000_000
+#: how far (mm) a seam point may lie from the part frame's origin (as scene positions: 100 m)
+MAX_COORD_MM = 100_000.0
 
 _GAUSS3_X = np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])
 _GAUSS3_W = np.array([5.0, 8.0, 5.0]) / 9.0
@@ -396,6 +399,7 @@ class SmoothingFit:
     sigma: float
 
 
+@one_blas_thread
 def fit_smoothing_curve(v: np.ndarray, X: np.ndarray, closed: bool = False,
                         sigma: float | None = None, lam: float | None = None,
                         n_coef: int | None = None) -> tuple[BSpline, SmoothingFit]:
@@ -579,8 +583,15 @@ def read_points_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
                 raise InputError(f"{where}: {cell!r} is not a number") from None
             if not math.isfinite(x):
                 raise InputError(f"{where}: {cell!r} is not a finite number")
+            if k < 3 and abs(x) > MAX_COORD_MM:
+                raise InputError(f"{where}: {cell!r} mm is beyond {MAX_COORD_MM:g} mm (100 m) "
+                                 "from the part frame's origin")
             values[r, k] = x
-        if have_n and np.linalg.norm(values[r, 3:]) < 1e-9:
+        with np.errstate(over="ignore"):
+            size = float(np.linalg.norm(values[r, 3:])) if have_n else 1.0
+        if not math.isfinite(size):
+            raise InputError(f"{path}: line {lineno}: normal (nx,ny,nz) too large to normalise")
+        if size < 1e-9:
             raise InputError(f"{path}: line {lineno}: zero normal (nx,ny,nz = 0)")
     if len(values) < 2:
         raise InputError(f"{path}: {len(values)} data row(s); a seam needs at least 2 points")

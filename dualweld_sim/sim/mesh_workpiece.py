@@ -71,13 +71,14 @@ def load_workpiece(path: str | Path, scale: float | tuple[float, float, float] =
                          f"(metres per file unit), got {scale!r}")
     T = np.eye(4) if T_place is None else checked_rigid("T_place", T_place)
     try:
-        mesh = trimesh.load(str(path), force="mesh", process=True)
+        # unprocessed first: trimesh's processing drops the faces of non-finite vertices
+        mesh = trimesh.load(str(path), force="mesh", process=False)
     except Exception as exc:  # noqa: BLE001  (trimesh raises many kinds on bad files)
         raise InputError(f"{path}: cannot read the mesh ({type(exc).__name__}: {exc})") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise InputError(f"{path}: no triangles in the file")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise InputError(f"{path}: vertices contain NaN or infinite values")
+    _refuse_non_finite(path, mesh)
+    mesh.process()
     S = np.diag(np.r_[s, 1.0])
     mesh.apply_transform(T @ S)
     mesh.merge_vertices()
@@ -175,6 +176,22 @@ def _vhacd(mesh: trimesh.Trimesh, max_hulls: int, resolution: int) -> list[trime
     if not out:
         raise InputError("V-HACD returned no convex pieces for the mesh")
     return out
+
+
+def _refuse_non_finite(path: Path, mesh: trimesh.Trimesh) -> None:
+    """InputError naming the first vertex (and a triangle using it) with a NaN or infinite
+    coordinate, as the file gives them (before merging)."""
+    V = np.asarray(mesh.vertices, dtype=float)
+    bad = np.flatnonzero(~np.all(np.isfinite(V), axis=1))
+    if len(bad) == 0:
+        return
+    k = int(bad[0])
+    F = np.asarray(mesh.faces)
+    tri = np.flatnonzero(np.any(F == k, axis=1))
+    where = f", used by triangle {int(tri[0])}" if len(tri) else ""
+    n = f"{len(bad)} vertex has" if len(bad) == 1 else f"{len(bad)} vertices have"
+    raise InputError(f"{path}: vertex {k} is {V[k].tolist()}{where} ({n} NaN or infinite "
+                     "coordinates): every coordinate must be a finite number")
 
 
 @dataclass(frozen=True, eq=False)

@@ -151,13 +151,14 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
     T_u_T2 = pose_mm_deg(r.vector("workpiece", wp, "T2_in_u_xyz_mm", 3, None, *POS_MM),
                          r.vector("workpiece", wp, "T2_in_u_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
     mitre, alpha, arcs, seam_read = _seam(r, wtype, len(mitres), parts)
+    floor = _floor(r, rb)
+    if T12 is not None:
+        _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm")
     fields = dict(
         env.fields(), robot_model=model, T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
         T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
         seam_alpha=float(alpha), weld=_weld(r, arcs),
-        floor_z=r.number("robots", rb, "floor_z_mm", -1300.0, *POS_MM) * 1e-3,
-        pedestal_height=r.number("robots", rb, "pedestal_height_mm", 1300.0, positive=True,
-                                 hi=POS_MM[1]) * 1e-3,
+        **floor,
         home=home, workpiece_type=wtype, parts=parts,
         seam_spec=None if seam_read is None else seam_read.spec)
     return ZhangRead(source=r, fields=fields, calibration=calibration, seam_read=seam_read)
@@ -169,6 +170,7 @@ def resolve(rd: ZhangRead) -> ZhangScene:
     r, f = rd.source, dict(rd.fields)
     if rd.calibration is not None:
         f["T_R1_R2"], f["T_R1_R2_source"] = _calibrate(r, rd.calibration, f["robot_model"])
+        _check_pedestals(r, f["T_R1_R2"], f["floor_z"], "calibration")
     if f["parts"] is not None:
         f["parts"] = resolve_mesh_parts(r, f["parts"])
         if f["parts"].grip_diameter is None:
@@ -200,6 +202,66 @@ def _base_frame(r: SceneReader, rb: dict[str, Any]
     T12 = pose_mm_deg(r.vector("robots", rb, "T_R1_R2_xyz_mm", 3, None, *POS_MM),
                       r.vector("robots", rb, "T_R1_R2_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
     return None, T12, "given in the scene"
+
+
+def _floor(r: SceneReader, rb: dict[str, Any]) -> dict[str, float]:
+    """``[robots] floor_z_mm`` and ``pedestal_height_mm`` (m): robot 1's base frame is the
+    world frame, so the pedestal height is -floor_z; either key gives the other, and when both
+    are given they must agree. Robot 1's base must stand high enough for its pedestal."""
+    has_floor, has_ped = "floor_z_mm" in rb, "pedestal_height_mm" in rb
+    floor_z = r.number("robots", rb, "floor_z_mm", -1300.0, *POS_MM) * 1e-3
+    ped = r.number("robots", rb, "pedestal_height_mm", -floor_z * 1e3, positive=True,
+                   hi=POS_MM[1]) * 1e-3
+    if has_ped and not has_floor:
+        floor_z = -ped
+    elif has_ped and abs(ped + floor_z) > 1e-6:
+        raise r.fail("robots", f"pedestal_height_mm = {ped * 1e3:g} disagrees with floor_z_mm "
+                     f"= {floor_z * 1e3:g}: robot 1's base frame is the world frame, so "
+                     "pedestal_height_mm must be -floor_z_mm (or give only one of them)",
+                     "pedestal_height_mm")
+    need = _pedestal_min_height()
+    if need is not None and -floor_z < need:
+        key = "floor_z_mm" if has_floor or not has_ped else "pedestal_height_mm"
+        raise r.fail("robots", f"{key}: robot 1's base frame is {-floor_z * 1e3:g} mm above the "
+                     f"floor (floor_z_mm = {floor_z * 1e3:g}); its pedestal needs at least "
+                     f"{need * 1e3:g} mm (give floor_z_mm below {-need * 1e3:g})", key)
+    return {"floor_z": floor_z, "pedestal_height": -floor_z}
+
+
+def _pedestal_min_height() -> float | None:
+    """The least height (m) of a base frame above the floor that the arm's pedestal takes (as
+    the cell's model fits it: the turret's underside plus 50 mm); None when the arm's model
+    file is missing (scene check and run report that)."""
+    import mujoco
+
+    from ...resources import MissingResourceError, model_file
+    from .model import ARM_MODEL
+
+    try:
+        spec = mujoco.MjSpec.from_file(str(model_file(ARM_MODEL)))
+        return -float(spec.geom("pedestal").fromto[5]) + 0.05
+    except MissingResourceError:
+        return None
+
+
+#: the most robot 2's base z axis may lean off vertical and still stand on a floor pedestal
+MAX_BASE_TILT = np.deg2rad(5.0)
+
+
+def _check_pedestals(r: SceneReader, T12: np.ndarray, floor_z: float, key: str) -> None:
+    """Robot 2 (``T12``, R2 in R1) must stand upright on a floor pedestal at ``floor_z`` (m):
+    its base z axis within 5 deg of vertical and its base frame high enough above the floor."""
+    if T12[2, 2] < np.cos(MAX_BASE_TILT):
+        raise r.fail("robots", f"{key}: robot 2's base z axis {T12[:3, 2].round(4).tolist()} is "
+                     f"more than {np.rad2deg(MAX_BASE_TILT):g} deg off vertical: it cannot stand "
+                     "on a floor pedestal", "T_R1_R2_rpy_deg" if key != "calibration" and
+                     "T_R1_R2_rpy_deg" in r.data.get("robots", {}) else key)
+    need = _pedestal_min_height()
+    height = (T12[2, 3] - floor_z) / T12[2, 2]
+    if need is not None and height < need:
+        raise r.fail("robots", f"{key}: robot 2's base frame is only {height * 1e3:.1f} mm above "
+                     f"the floor (floor_z_mm = {floor_z * 1e3:g}); its pedestal needs at least "
+                     f"{need * 1e3:g} mm", key)
 
 
 def _home(r: SceneReader, rb: dict[str, Any], k: str, arm, model: str) -> np.ndarray | None:
