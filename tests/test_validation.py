@@ -318,3 +318,27 @@ def test_the_blas_thread_counts_are_restored():
         with single_blas_thread():
             assert [get() for get, _ in found] == [1] * len(found)
     assert [get() for get, _ in found] == before
+
+
+@pytest.mark.parametrize("key, value", [("width", 961), ("height", 541)])
+def test_an_odd_video_size_is_refused_at_read(tmp_path, key, value):
+    """The video writer takes even sizes only; an odd one was refused after the simulation."""
+    old = {"width": "width = 960", "height": "height = 540"}[key]
+    p = _variant(tmp_path, "zhang2012_seam2", old, f"{key} = {value}")
+    with pytest.raises(InputError) as exc:
+        scene.read(p)
+    assert str(exc.value) == (f"{p.name}:{_line(p, key)}: [output] {key} = {value} must be even "
+                              f"(H.264 video): {value - 1} or {value + 1}")
+
+
+def test_mitre_angles_that_make_no_mitred_bend_are_refused_at_read(tmp_path):
+    """[10, 45, 75] increase inside (0, 90) but the sections' axes do not meet on the mitre
+    planes: the cell's model refused it, after scene check had passed it."""
+    p = _variant(tmp_path, "zhang2012_seam2", "mitre_angles_deg = [15.0, 45.0, 75.0]",
+                 "mitre_angles_deg = [10.0, 45.0, 75.0]")
+    with pytest.raises(InputError) as exc:
+        scene.read(p)
+    msg = str(exc.value)
+    assert msg.startswith(f"{p.name}:{_line(p, 'mitre_angles_deg')}: [workpiece] "
+                          "mitre_angles_deg = [10.0, 45.0, 75.0]: ")
+    assert "do not make a mitred bend" in msg and "with 3 mitres they are [" in msg

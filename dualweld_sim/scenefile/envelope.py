@@ -169,10 +169,16 @@ def _limits(r: SceneReader) -> LimitsSpec:
 
 def _output(r: SceneReader) -> OutputSpec:
     out = r.table("output", required=False)
-    return OutputSpec(
+    spec = OutputSpec(
         video=r.boolean("output", out, "video", True),
         width=r.integer("output", out, "width", 960, lo=16, hi=7680),
         height=r.integer("output", out, "height", 540, lo=16, hi=4320),
         fps=r.integer("output", out, "fps", 30, lo=1, hi=240),
         plots=r.boolean("output", out, "plots", True),
     )
+    for key in ("width", "height"):   # H.264 with yuv420p: even sizes (render.video's rule)
+        v = getattr(spec, key)
+        if v % 2:
+            raise r.fail("output", f"{key} = {v} must be even (H.264 video): {v - 1} or "
+                         f"{v + 1}", key)
+    return spec

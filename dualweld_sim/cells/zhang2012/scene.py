@@ -306,6 +306,14 @@ def _workpiece(r: SceneReader, wp: dict[str, Any], wtype: str
     if pipe.wall >= pipe.diameter / 2:
         raise r.fail("workpiece", f"wall_mm ({w_mm:g}) must be smaller than half of "
                      f"diameter_mm ({d_mm:g})", "wall_mm")
+    from .model import BentPipe   # the model's own checks (the mitred bend's geometry)
+
+    try:
+        BentPipe(bend_radius=pipe.bend_radius, diameter=pipe.diameter, wall=pipe.wall,
+                 mitre_angles=pipe.mitre_angles, straight_length=pipe.straight_length)
+    except InputError as exc:
+        raise r.fail("workpiece", f"mitre_angles_deg = {show(wp.get('mitre_angles_deg'))}: "
+                     f"{exc}", "mitre_angles_deg") from None
     return pipe, None, mitres
 
 
