@@ -76,38 +76,38 @@ def test_scene_check_of_a_bad_step_exits_2_naming_the_keys(tmp_path):
     assert "dt_s = 0.005 must be a whole multiple of [sim] timestep_s = 0.002" in r.stderr
 
 
+@pytest.fixture(scope="module")
+def seam2_model():
+    """The seam-2 cell's compiled model and its planned joints' names."""
+    from dualweld_sim import cells
+
+    task = scene.load(SCENES / "zhang2012_seam2.toml")
+    kind = cells.get(task.cell)
+    return kind.build_model(task).model, kind.joints(task).names
+
+
 @pytest.mark.parametrize("dt, ts, ok", [(0.01, 0.002, True), (0.006, 0.002, True),
                                         (0.005, 0.002, False), (0.01, 0.003, False),
                                         (0.01, 0.004, False), (0.012, 0.004, True),
                                         (0.001, 0.001, True), (0.0005, 0.001, False)])
-def test_the_read_rule_is_the_simulations_rule(tmp_path, dt, ts, ok):
+def test_the_read_rule_is_the_simulations_rule(tmp_path, seam2_model, dt, ts, ok):
     """The envelope accepts a (dt_s, timestep_s) pair exactly when the servo can hold the plan
-    on the compiled model."""
-    from dualweld_sim import cells
+    on a model of that timestep."""
     from dualweld_sim.sim.simulate import servo_inputs
 
-    base = (SCENES / "zhang2012_seam2.toml").read_text()
     p = _variant(tmp_path, "zhang2012_seam2", "dt_s = 0.01", f"dt_s = {dt}")
     p.write_text(p.read_text().replace("timestep_s = 0.002", f"timestep_s = {ts}"))
-    assert "timestep_s = 0.002" in base
-    if not ok:
+    model, names = seam2_model
+    model.opt.timestep = ts
+    t, q = np.arange(3) * dt, np.zeros((3, len(names)))
+    if ok:
+        assert scene.read(p)[1].fields["timestep"] == ts
+        assert servo_inputs(model, names, t, q).sub == round(dt / ts)
+    else:
         with pytest.raises(InputError, match="whole multiple"):
             scene.read(p)
-    else:
-        scene.read(p)
-    # the simulation's own test on a model of that timestep
-    task = scene.load(SCENES / "zhang2012_seam2.toml")
-    kind = cells.get(task.cell)
-    cm = kind.build_model(task)
-    cm.model.opt.timestep = ts
-    names = kind.joints(task).names
-    t = np.arange(3) * dt
-    q = np.zeros((3, len(names)))
-    if ok:
-        servo_inputs(cm.model, names, t, q)
-    else:
         with pytest.raises(ValueError, match="not a multiple"):
-            servo_inputs(cm.model, names, t, q)
+            servo_inputs(model, names, t, q)
 
 
 # ----------------------------------------------------------------------------- item 8: floor
