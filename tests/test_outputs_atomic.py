@@ -382,14 +382,15 @@ def test_a_run_that_finds_the_lock_held_waits_and_then_commits(tmp_path):
                     reason="needs strace (Debian: apt-get install -y strace) to slow renames")
 def test_concurrent_runs_with_slow_renames_end_with_one_whole_run(tmp_path, refs):
     """Two runs of seam 2 into one DIR, told apart by their --junit names in it. Run a is on a
-    slow file system (each rename 1 s, each fsync 0.5 s: its commit holds the lock ~7 s); run
+    slow file system (each rename 1 s, each fsync 2 s: its commit holds the lock ~25 s, long
+    enough for b's whole run even on a loaded machine); run
     b starts once a has planned, so b's work ends while a commits: b waits for the lock (or, if
     a already holds it when b starts, refuses with exit 2). DIR ends as one whole run's set."""
     out = tmp_path / "out"
     slow = ("strace", "-f", "-qq", "--seccomp-bpf", "-o", os.devnull,
             "-e", "trace=rename,renameat,renameat2,fsync",      # only these stop: the delays
             "-e", "inject=rename,renameat,renameat2:delay_enter=1000000",
-            "-e", "inject=fsync:delay_enter=500000")
+            "-e", "inject=fsync:delay_enter=2000000")
     procs, errs = [], []
     for k, prefix in (("a", slow), ("b", ())):
         err = tmp_path / f"{k}.err"
