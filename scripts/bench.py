@@ -466,6 +466,7 @@ def bench_seam2(quick: bool) -> dict:
 # ---------------------------------------------------------------------------------------------
 def bench_render(quick: bool, frames: int = 90) -> dict:
     from dualweld_sim import pipeline, scene
+    from dualweld_sim.render import BeadPath, Frames, Overlay
     from dualweld_sim.render.video import (VideoSettings, _ensure_offscreen_buffer,
                                           make_renderer, render_pass)
 
@@ -512,10 +513,10 @@ def bench_render(quick: bool, frames: int = 90) -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         def ours():
-            render_pass(model, times, qpos, Path(tmp) / "bench.mp4", bead_points=plan.seam_p,
-                        bead_normals=plan.seam_n,
-                        bead_count=counts, overlay=overlay, overlay_ok=[True] * frames,
-                        settings=s, renderer=renderer)
+            render_pass(model, Frames(times, qpos), Path(tmp) / "bench.mp4",
+                        bead=BeadPath(plan.seam_p, normals=plan.seam_n, count=counts),
+                        overlay=Overlay(overlay, ok=[True] * frames), settings=s,
+                        renderer=renderer)
 
         r_ours, r_bare = paired(ours, bare, repeat=3)
     renderer.close()

@@ -11,8 +11,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from dualweld_sim.errors import InputError  # noqa: E402
-from dualweld_sim.render import (VideoSettings, default_progress, extract_frames,  # noqa: E402
-                                 plot_joints, plot_series, plot_tool_paths, render_pass)
+from dualweld_sim.render import (BeadPath, Frames, Overlay, VideoSettings,  # noqa: E402
+                                 default_progress, extract_frames, plot_joints, plot_series,
+                                 plot_tool_paths, render_pass)
 from dualweld_sim.render.video import (LINE_BELOW_PX, _Bead, _pixel_length,  # noqa: E402
                                         _simplify_polyline, make_renderer)
 
@@ -79,10 +80,10 @@ def test_render_pass_writes_mp4(model, tmp_path):
     t, q = _traj(model)
     out = tmp_path / "pass.mp4"
     seen = []
-    stats = render_pass(model, t, q, out, bead_points=_seam(),
-                        bead_count=np.linspace(0, 40, F), settings=SMALL,
-                        overlay=[[f"t = {x:.1f} s", "ok"] for x in t],
-                        overlay_ok=[True] * F, progress=lambda i, n: seen.append((i, n)))
+    stats = render_pass(model, Frames(t, q), out,
+                        bead=BeadPath(_seam(), count=np.linspace(0, 40, F)), settings=SMALL,
+                        overlay=Overlay([[f"t = {x:.1f} s", "ok"] for x in t], ok=[True] * F),
+                        progress=lambda i, n: seen.append((i, n)))
     assert out.is_file() and out.stat().st_size > 0
     frames = _read(out)
     assert len(frames) == F
@@ -108,14 +109,15 @@ def test_bead_and_overlay_change_pixels(model, tmp_path):
     q = np.zeros((2, model.nq))
     seam = _seam()
     out = tmp_path / "bead.mp4"
-    render_pass(model, t, q, out, bead_points=seam, bead_count=np.array([0, len(seam)]),
+    render_pass(model, Frames(t, q), out, bead=BeadPath(seam, count=np.array([0, len(seam)])),
                 settings=SMALL)
     f0, f1 = _read(out)
     assert np.abs(f0.astype(int) - f1.astype(int)).sum(axis=2).astype(bool).sum() > 50
 
     out2 = tmp_path / "text.mp4"
-    render_pass(model, t, q, out2, overlay=[[], ["CHECK FAILED", "clearance"]],
-                overlay_ok=[True, False], settings=SMALL)
+    render_pass(model, Frames(t, q), out2,
+                overlay=Overlay([[], ["CHECK FAILED", "clearance"]], ok=[True, False]),
+                settings=SMALL)
     g0, g1 = _read(out2)
     diff = np.abs(g0.astype(int) - g1.astype(int)).sum(axis=2) > 30
     assert diff.sum() > 50
@@ -126,7 +128,7 @@ def test_free_camera_and_moving_part(model, tmp_path):
     t, q = _traj(model, 3)
     q[:, 0] = [0.0, 0.5, 1.0]  # the table (and the bead on it) turns
     out = tmp_path / "free.mp4"
-    st = render_pass(model, t, q, out, bead_points=_seam(),
+    st = render_pass(model, Frames(t, q), out, bead=BeadPath(_seam()),
                      settings=dataclasses.replace(SMALL, camera=None, lookat=(0.2, 0, 0.1)))
     assert st.frames == 3 and len(_read(out)) == 3
 
@@ -135,9 +137,10 @@ def test_bad_camera_raises_clearly_and_leaves_nothing(model, tmp_path):
     t, q = _traj(model, 3)
     out = tmp_path / "bad.mp4"
     with pytest.raises(InputError, match="no_such_cam"):
-        render_pass(model, t, q, out, settings=dataclasses.replace(SMALL, camera="no_such_cam"))
+        render_pass(model, Frames(t, q), out,
+                    settings=dataclasses.replace(SMALL, camera="no_such_cam"))
     with pytest.raises(InputError, match="qpos"):
-        render_pass(model, t, q[:, :2], out, settings=SMALL)
+        render_pass(model, Frames(t, q[:, :2]), out, settings=SMALL)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -152,7 +155,7 @@ def test_failure_mid_render_removes_temp_file(model, tmp_path, exc):
             raise exc("stop")
 
     with pytest.raises(exc):
-        render_pass(model, t, q, out, settings=SMALL, progress=boom)
+        render_pass(model, Frames(t, q), out, settings=SMALL, progress=boom)
     assert [p.name for p in tmp_path.iterdir()] == ["partial.mp4"]
     assert out.read_bytes() == b"old"  # the previous file is untouched
 
@@ -258,13 +261,13 @@ def test_a_given_renderer_is_reused_and_left_open(model, tmp_path):
     r = make_renderer(model, SMALL)
     try:
         for name in ("a.mp4", "b.mp4"):
-            render_pass(model, t, q, tmp_path / name, bead_points=_seam(), settings=SMALL,
-                        renderer=r)
+            render_pass(model, Frames(t, q), tmp_path / name, bead=BeadPath(_seam()),
+                        settings=SMALL, renderer=r)
         a, b = _read(tmp_path / "a.mp4"), _read(tmp_path / "b.mp4")
         assert len(a) == len(b) == 4 and all(np.array_equal(x, y) for x, y in zip(a, b))
         r.update_scene(mujoco.MjData(model))  # still open
         with pytest.raises(InputError, match="renderer given"):
-            render_pass(model, t, q, tmp_path / "c.mp4",
+            render_pass(model, Frames(t, q), tmp_path / "c.mp4",
                         settings=dataclasses.replace(SMALL, width=W - 2), renderer=r)
     finally:
         r.close()
@@ -274,11 +277,11 @@ def test_bad_bead_normals_are_refused(model, tmp_path):
     t, q = _traj(model, 2)
     pts = _seam()
     with pytest.raises(InputError, match="bead_normals"):
-        render_pass(model, t, q, tmp_path / "x.mp4", bead_points=pts,
-                    bead_normals=np.ones_like(pts), settings=SMALL)
+        render_pass(model, Frames(t, q), tmp_path / "x.mp4",
+                    bead=BeadPath(pts, normals=np.ones_like(pts)), settings=SMALL)
     with pytest.raises(InputError, match="without bead_points"):
-        render_pass(model, t, q, tmp_path / "x.mp4", bead_normals=np.ones((3, 3)),
-                    settings=SMALL)
+        render_pass(model, Frames(t, q), tmp_path / "x.mp4",
+                    bead=BeadPath(None, normals=np.ones((3, 3))), settings=SMALL)
 
 
 def test_default_progress_non_tty(capsys):

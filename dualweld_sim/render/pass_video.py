@@ -29,6 +29,7 @@ def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: n
     """Render the simulated pass (``qpos_sim`` (N, nq) at the plan's samples) to ``path``: the
     bead laid along the seam in ``work_frame`` as welding reaches it, an overlay with the time,
     the segment and the failing checks; ``output`` the scene's OutputSpec (size, rate)."""
+    from .pass_inputs import BeadPath, Frames, Overlay
     from .video import VideoSettings, default_progress, render_pass
 
     fps = output.fps
@@ -46,7 +47,8 @@ def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: n
                for f, i in enumerate(rows)]
     settings = VideoSettings(width=output.width, height=output.height, fps=fps)
     cb = default_progress(len(times)) if progress else None
-    render_pass(model, times, qpos_sim[rows], path, bead_site="work_frame",
-                bead_points=plan.seam_p, bead_normals=plan.seam_n, bead_count=laid[rows],
-                overlay=overlay, overlay_ok=[not failing] * len(rows), settings=settings,
+    render_pass(model, Frames(times, qpos_sim[rows]), path,
+                bead=BeadPath(plan.seam_p, normals=plan.seam_n, count=laid[rows],
+                              site="work_frame"),
+                overlay=Overlay(overlay, ok=[not failing] * len(rows)), settings=settings,
                 progress=cb)

@@ -17,13 +17,14 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
 
 from ..errors import InputError
 from ..report.atomic import replace_new_file
+from .pass_inputs import BeadPath, Frames, Overlay
 
 logger = logging.getLogger(__name__)
 
@@ -159,17 +160,6 @@ def _ensure_offscreen_buffer(model: mujoco.MjModel, width: int, height: int) -> 
                     g.offwidth, g.offheight, max(g.offwidth, width), max(g.offheight, height))
         g.offwidth = max(g.offwidth, width)
         g.offheight = max(g.offheight, height)
-
-
-def _overlay_lines(entry: Sequence[str] | str | None) -> list[str]:
-    if entry is None:
-        return []
-    if isinstance(entry, str):
-        return entry.splitlines()
-    out: list[str] = []
-    for line in entry:
-        out.extend(str(line).splitlines() or [""])
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -387,6 +377,15 @@ class _Overlay:
 BEAD_TOLERANCE_PX = 0.5
 
 
+def _pose(model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray) -> None:
+    """Place the model at joint positions ``q`` (nq,): bodies, sites, cameras and lights in
+    world coordinates (m). Kinematics only, no dynamics."""
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)    # subtree COMs, needed by mj_camlight
+    mujoco.mj_camlight(model, data)  # camera/light poses: mj_kinematics leaves them stale
+
+
 def _pixel_length(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.Renderer,
                   camera: int | mujoco.MjvCamera, qpos: np.ndarray, bead: _Bead,
                   samples: int = 16) -> float:
@@ -394,10 +393,7 @@ def _pixel_length(model: mujoco.MjModel, data: mujoco.MjData, renderer: mujoco.R
     ``samples`` frames spread over the pass."""
     best = math.inf
     for i in np.unique(np.linspace(0, len(qpos) - 1, samples).astype(int)):
-        data.qpos[:] = qpos[i]
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        mujoco.mj_camlight(model, data)
+        _pose(model, data, qpos[i])
         renderer.update_scene(data, camera=camera)
         cam = renderer.scene.camera[0]
         if cam.orthographic:
@@ -429,24 +425,163 @@ def make_renderer(model: mujoco.MjModel,
             "mujoco") from exc
 
 
-def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
-                out_path: pathlib.Path | str, *,
-                bead_site: str = "work_frame",
-                bead_points: np.ndarray | None = None,
-                bead_normals: np.ndarray | None = None,
-                bead_count: np.ndarray | None = None,
-                overlay: Sequence[Sequence[str]] | None = None,
-                overlay_ok: Sequence[bool] | None = None,
-                settings: VideoSettings = VideoSettings(),
-                progress: ProgressFn | None = None,
+def _check_pass(model: mujoco.MjModel, frames: Frames, bead: BeadPath | None,
+                overlay: Overlay | None, settings: VideoSettings) -> None:
+    """Check the settings and each input group against the model (nq) and the frame count
+    (InputError); warn when the frames' median spacing (s) is not ``1 / settings.fps``."""
+    _check_settings(settings)
+    frames.checked(model)
+    if bead is not None:
+        bead.checked(len(frames))
+    if overlay is not None:
+        overlay.checked(len(frames))
+    med = frames.median_spacing()
+    if med > 0 and abs(med * settings.fps - 1.0) > 0.05:
+        logger.warning("frame spacing %.4g s does not match 1/fps = %.4g s: the video plays "
+                       "at %.3gx real time", med, 1.0 / settings.fps, 1.0 / (med * settings.fps))
+
+
+def _bead_geometry(model: mujoco.MjModel, bead: BeadPath | None, nframes: int,
+                   settings: VideoSettings) -> _Bead | None:
+    """The drawable bead of ``bead`` (its points in its site's frame, m; tubes of
+    ``settings.bead_radius`` m), or None when there is no bead or it has no points.
+    Raises InputError when the site is not in the model."""
+    if bead is None or len(bead.points) == 0:
+        return None
+    return _Bead(model, bead.site, bead.points, bead.counts(nframes), settings.bead_radius,
+                 settings.bead_rgba, normals=bead.normals)
+
+
+@contextlib.contextmanager
+def _pass_renderer(model: mujoco.MjModel, settings: VideoSettings,
+                   given: mujoco.Renderer | None) -> Iterator[mujoco.Renderer]:
+    """The renderer of a pass: ``given``, left open, if it draws ``model`` at the settings'
+    size (pixels; InputError otherwise); with ``given=None`` a new one, closed afterwards."""
+    if given is None:
+        renderer = make_renderer(model, settings)
+        try:
+            yield renderer
+        finally:
+            renderer.close()
+        return
+    if (given.model is not model or given.width != settings.width
+            or given.height != settings.height):
+        raise InputError(f"the renderer given draws {given.width}x{given.height} of another "
+                         f"model or size; this pass needs {settings.width}x{settings.height} of "
+                         "its own model")
+    yield given
+
+
+@contextlib.contextmanager
+def _staged_file(path: pathlib.Path, suffix: str) -> Iterator[pathlib.Path]:
+    """A new temporary file ``.<stem>.*<suffix>`` next to ``path`` for the block to write;
+    moved onto ``path`` (os.replace) when the block succeeds, removed when it raises (Ctrl-C
+    too), so ``path`` is never left half written and an existing one is kept on failure."""
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=suffix)
+    os.close(fd)
+    tmp = pathlib.Path(tmp_name)
+    try:
+        yield tmp
+        replace_new_file(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def _mp4_writer(path: pathlib.Path, settings: VideoSettings) -> Iterator[Any]:
+    """An imageio/ffmpeg writer of H.264 (yuv420p) to ``path`` at ``settings.fps`` frames/s
+    with the settings' x264 quality, preset and threads; closed after the block (quietly when
+    the block raised)."""
+    import imageio.v2 as imageio  # imported lazily: heavy and only needed here
+
+    writer = imageio.get_writer(
+        path, format="FFMPEG", mode="I", fps=settings.fps, codec="libx264",
+        quality=float(settings.quality), macro_block_size=2, pixelformat="yuv420p",
+        ffmpeg_log_level="error",
+        output_params=["-preset", settings.preset]
+        + (["-threads", str(settings.encoder_threads)] if settings.encoder_threads else []))
+    try:
+        yield writer
+    except BaseException:
+        with contextlib.suppress(Exception):
+            writer.close()
+        raise
+    writer.close()
+
+
+class _FramePainter:
+    """Draws the frames of a pass into one reused (H, W, 3) uint8 RGB image: the model posed
+    at a qpos row, the bead laid so far (moved with its site), the overlay text."""
+
+    def __init__(self, model: mujoco.MjModel, renderer: mujoco.Renderer,
+                 camera: int | mujoco.MjvCamera, settings: VideoSettings, bead: _Bead | None,
+                 overlay: Overlay | None):
+        self.model, self.renderer, self.camera = model, renderer, camera
+        self.settings, self.bead, self.overlay = settings, bead, overlay
+        self.data = mujoco.MjData(model)
+        self.text = None if overlay is None else _Overlay(settings.height, settings.font_scale)
+        self.image = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
+
+    def fit_bead(self, qpos: np.ndarray) -> None:
+        """Simplify the bead to BEAD_TOLERANCE_PX pixels where it comes nearest the camera
+        over the pass (``qpos`` (F, nq)), converted to metres in its site frame."""
+        if self.bead is not None:
+            self.bead.simplify(BEAD_TOLERANCE_PX * _pixel_length(
+                self.model, self.data, self.renderer, self.camera, qpos, self.bead))
+
+    def update_scene(self, q: np.ndarray) -> None:
+        """Pose the model at ``q`` (nq,) and rebuild the renderer's scene for the camera, with
+        the settings' shadow and reflection flags."""
+        _pose(self.model, self.data, q)
+        self.renderer.update_scene(self.data, camera=self.camera)
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.settings.shadows
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = self.settings.reflections
+
+    def paint(self, i: int, q: np.ndarray) -> np.ndarray:
+        """Frame ``i`` at joints ``q`` (nq,): scene, the bead laid at frame ``i``, render,
+        overlay. Returns the image, which the next call overwrites."""
+        self.update_scene(q)
+        if self.bead is not None:
+            self.bead.add_to_scene(self.data, self.renderer.scene, i, self.settings.height)
+        self.renderer.render(out=self.image)
+        if self.text is not None:
+            self.text.draw(self.image, *self.overlay.frame(i))
+        return self.image
+
+
+def _encode(writer: Any, painter: _FramePainter, frames: Frames,
+            progress: ProgressFn | None) -> None:
+    """Paint every frame and append it to ``writer``; ``progress(done, F)`` after each."""
+    n = len(frames)
+    for i in range(n):
+        writer.append_data(painter.paint(i, frames.qpos[i]))
+        if progress is not None:
+            progress(i + 1, n)
+
+
+def _finish(nframes: int, out_path: pathlib.Path, t_start: float) -> RenderStats:
+    """The stats of a pass begun at ``t_start`` (``time.perf_counter``, s), logged."""
+    seconds = time.perf_counter() - t_start
+    stats = RenderStats(frames=nframes, seconds=seconds, fps=nframes / seconds)
+    logger.info("rendered %d frames to %s in %.1f s (%.1f frames/s)",
+                nframes, out_path, seconds, stats.fps)
+    return stats
+
+
+def render_pass(model: mujoco.MjModel, frames: Frames, out_path: pathlib.Path | str, *,
+                bead: BeadPath | None = None, overlay: Overlay | None = None,
+                settings: VideoSettings = VideoSettings(), progress: ProgressFn | None = None,
                 renderer: mujoco.Renderer | None = None) -> RenderStats:
-    """Render a joint trajectory to an H.264 MP4, one video frame per row of ``qpos``.
+    """Render a joint trajectory to an H.264 MP4, one video frame per row of ``frames.qpos``.
 
     Per frame: ``data.qpos = qpos[i]``, ``mj_kinematics`` + ``mj_comPos`` + ``mj_camlight``
     (cameras and lights are placed by ``mj_camlight``; no dynamics are computed), scene
     update, the bead laid so far (capsules, or lines where it is at most LINE_BELOW_PX
-    pixels across, between the laid ``bead_points`` simplified to BEAD_TOLERANCE_PX, moved with
-    ``bead_site``'s current pose), render, overlay text, encode. The MP4 is written to a
+    pixels across, between the laid ``bead.points`` simplified to BEAD_TOLERANCE_PX, moved
+    with ``bead.site``'s current pose), render, overlay text, encode. The MP4 is written to a
     temporary file next to ``out_path`` and moved onto it with ``os.replace`` only on
     success; on any error (or Ctrl-C) the temporary file is removed and an existing
     ``out_path`` is left untouched.
@@ -454,24 +589,13 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
     Args:
         model: the MuJoCo model. Its offscreen buffer (``model.vis.global_.offwidth/offheight``)
             is enlarged in place if smaller than the frame.
-        times: (F,) frame times (s), non-decreasing. Used for validation only: the video plays
-            frame ``i`` at ``i / settings.fps``, so resample to ``1 / fps`` spacing beforehand for
-            real-time playback (a warning is logged otherwise).
-        qpos: (F, model.nq) joint positions per frame (rad / m, MuJoCo's qpos layout).
+        frames: the F frame times (s) and joint positions (F, model.nq); the video plays frame
+            ``i`` at ``i / settings.fps`` (a warning is logged when the times are spaced
+            otherwise).
         out_path: the ``.mp4`` to write; its directory is created if missing.
-        bead_site: name of the site whose frame the bead points are expressed in (e.g. the
-            workpiece frame; the part may move with a positioner).
-        bead_points: (K, 3) seam points in the ``bead_site`` frame (m), in weld order. ``None``
-            draws no bead.
-        bead_normals: (K, 3) unit outward surface normals at ``bead_points`` (same frame):
-            the bead sits on the surface and its crest shows out of a groove. ``None``: the
-            crest is taken toward the camera.
-        bead_count: (F,) how many of ``bead_points`` are laid at each frame, in [0, K]; a
-            fractional part extends the bead partway to the next point. ``None`` -> all K laid
-            in every frame.
-        overlay: per-frame text lines (``overlay[i]`` is a list of strings; a single string is
-            split on newlines). ``None`` -> no text.
-        overlay_ok: per-frame status: text and stripe green when True, red when False.
+        bead: the seam polyline in a site frame and how much of it is laid per frame (F
+            counts); ``None`` draws no bead.
+        overlay: per-frame text lines and status (F entries each); ``None`` draws no text.
         settings: size, camera, flags, bead look and encoder settings.
         progress: called as ``progress(frames_done, frames_total)`` after every frame (see
             :func:`default_progress`).
@@ -488,132 +612,20 @@ def render_pass(model: mujoco.MjModel, times: np.ndarray, qpos: np.ndarray,
         RuntimeError: the GL context could not be created (set ``MUJOCO_GL=egl`` before
             importing mujoco on a headless machine) or ffmpeg failed.
     """
-    import imageio.v2 as imageio  # imported lazily: heavy and only needed here
-
     t_start = time.perf_counter()
-    _check_settings(settings)
-    times = np.asarray(times, dtype=float)
-    qpos = np.asarray(qpos, dtype=float)
-    if times.ndim != 1 or times.size == 0:
-        raise InputError(f"times must be a non-empty (F,) array, got shape {times.shape}")
-    nframes = times.size
-    if qpos.shape != (nframes, model.nq):
-        raise InputError(f"qpos must have shape (F, nq) = ({nframes}, {model.nq}), "
-                         f"got {qpos.shape}")
-    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(qpos))):
-        raise InputError("times and qpos must be finite")
-    if nframes > 1:
-        dt = np.diff(times)
-        if np.any(dt < 0):
-            raise InputError("times must be non-decreasing")
-        med = float(np.median(dt))
-        if med > 0 and abs(med * settings.fps - 1.0) > 0.05:
-            logger.warning("frame spacing %.4g s does not match 1/fps = %.4g s: the video plays "
-                           "at %.3gx real time", med, 1.0 / settings.fps,
-                           1.0 / (med * settings.fps))
-
-    bead: _Bead | None = None
-    if bead_points is not None:
-        pts = np.asarray(bead_points, dtype=float)
-        if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
-            raise InputError(f"bead_points must be a finite (K, 3) array, got shape {pts.shape}")
-        if bead_count is None:
-            counts = np.full(nframes, float(len(pts)))
-        else:
-            counts = np.asarray(bead_count, dtype=float)
-            if counts.shape != (nframes,) or not np.all(np.isfinite(counts)):
-                raise InputError(f"bead_count must be a finite ({nframes},) array, "
-                                 f"got shape {counts.shape}")
-            if np.any(counts < 0) or np.any(counts > len(pts)):
-                raise InputError(f"bead_count must lie in [0, {len(pts)}]")
-        nrm = None
-        if bead_normals is not None:
-            nrm = np.asarray(bead_normals, dtype=float)
-            if nrm.shape != pts.shape or not np.all(np.isfinite(nrm)) or \
-                    np.any(np.abs(np.linalg.norm(nrm, axis=1) - 1.0) > 1e-6):
-                raise InputError(f"bead_normals must be finite unit vectors of the shape of "
-                                 f"bead_points {pts.shape}, got shape {nrm.shape}")
-        if len(pts):
-            bead = _Bead(model, bead_site, pts, counts, settings.bead_radius, settings.bead_rgba,
-                         normals=nrm)
-    elif bead_count is not None or bead_normals is not None:
-        raise InputError("bead_count or bead_normals given without bead_points")
-
-    if overlay is not None and len(overlay) != nframes:
-        raise InputError(f"overlay has {len(overlay)} entries for {nframes} frames")
-    if overlay_ok is not None and len(overlay_ok) != nframes:
-        raise InputError(f"overlay_ok has {len(overlay_ok)} entries for {nframes} frames")
-
+    _check_pass(model, frames, bead, overlay, settings)
+    drawn_bead = _bead_geometry(model, bead, len(frames), settings)
     camera = _resolve_camera(model, settings)
     out_path = pathlib.Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     _ensure_offscreen_buffer(model, settings.width, settings.height)
-
-    data = mujoco.MjData(model)
-    own = renderer is None
-    if own:
-        renderer = make_renderer(model, settings)
-    elif (renderer.model is not model or renderer.width != settings.width
-          or renderer.height != settings.height):
-        raise InputError(f"the renderer given draws {renderer.width}x{renderer.height} of another "
-                         f"model or size; this pass needs {settings.width}x{settings.height} of "
-                         "its own model")
-
-    text = _Overlay(settings.height, settings.font_scale) \
-        if (overlay is not None or overlay_ok is not None) else None
-    flags = renderer.scene.flags
-    fd, tmp_name = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.stem}.",
-                                    suffix=".tmp.mp4")
-    os.close(fd)
-    tmp = pathlib.Path(tmp_name)
-    writer = None
-    try:
-        if bead is not None:
-            bead.simplify(BEAD_TOLERANCE_PX
-                          * _pixel_length(model, data, renderer, camera, qpos, bead))
-        writer = imageio.get_writer(
-            tmp, format="FFMPEG", mode="I", fps=settings.fps, codec="libx264",
-            quality=float(settings.quality), macro_block_size=2, pixelformat="yuv420p",
-            ffmpeg_log_level="error",
-            output_params=["-preset", settings.preset]
-            + (["-threads", str(settings.encoder_threads)] if settings.encoder_threads else []))
-        frame = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
-        for i in range(nframes):
-            data.qpos[:] = qpos[i]
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)    # subtree COMs, needed by mj_camlight
-            mujoco.mj_camlight(model, data)  # camera/light poses: mj_kinematics leaves them stale
-            renderer.update_scene(data, camera=camera)
-            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = settings.shadows
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = settings.reflections
-            if bead is not None:
-                bead.add_to_scene(data, renderer.scene, i, settings.height)
-            renderer.render(out=frame)
-            if text is not None:
-                text.draw(frame,
-                          _overlay_lines(overlay[i]) if overlay is not None else [],
-                          None if overlay_ok is None else bool(overlay_ok[i]))
-            writer.append_data(frame)
-            if progress is not None:
-                progress(i + 1, nframes)
-        writer.close()
-        writer = None
-        replace_new_file(tmp, out_path)
-    except BaseException:
-        if writer is not None:
-            with contextlib.suppress(Exception):
-                writer.close()
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-    finally:
-        if own:
-            renderer.close()
-    seconds = time.perf_counter() - t_start
-    stats = RenderStats(frames=nframes, seconds=seconds, fps=nframes / seconds)
-    logger.info("rendered %d frames to %s in %.1f s (%.1f frames/s)",
-                nframes, out_path, seconds, stats.fps)
-    return stats
+    with _pass_renderer(model, settings, renderer) as gl:
+        painter = _FramePainter(model, gl, camera, settings, drawn_bead, overlay)
+        with _staged_file(out_path, ".tmp.mp4") as tmp:
+            painter.fit_bead(frames.qpos)
+            with _mp4_writer(tmp, settings) as writer:
+                _encode(writer, painter, frames, progress)
+    return _finish(len(frames), out_path, t_start)
 
 
 # --------------------------------------------------------------------------------------------
@@ -716,14 +728,7 @@ def extract_frames(mp4_path: pathlib.Path | str, times_s: Sequence[float] | np.n
         fi = int(idx) if int(idx) <= last_i else last_i
         im = got.get(fi, last if fi == last_i else None)
         p = out_dir / f"{mp4_path.stem}_t{t:.3f}s_f{fi:05d}.png"
-        fd, tmp_name = tempfile.mkstemp(dir=out_dir, prefix=f".{p.stem}.", suffix=".tmp.png")
-        os.close(fd)
-        try:
-            iio.imwrite(tmp_name, im, extension=".png")
-            replace_new_file(tmp_name, p)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp_name)
-            raise
+        with _staged_file(p, ".tmp.png") as tmp:
+            iio.imwrite(tmp, im, extension=".png")
         paths.append(p)
     return paths
