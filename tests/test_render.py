@@ -284,6 +284,42 @@ def test_bad_bead_normals_are_refused(model, tmp_path):
                     bead=BeadPath(None, normals=np.ones((3, 3))), settings=SMALL)
 
 
+def test_input_groups_check_themselves_and_against_the_pass(model, tmp_path):
+    t, q = _traj(model, 4)
+    with pytest.raises(InputError, match="with F = 4 rows"):
+        Frames(t, q[:3])
+    with pytest.raises(InputError, match="non-decreasing"):
+        Frames(t[::-1], q)
+    with pytest.raises(InputError, match="finite"):
+        Frames(t, np.full_like(q, np.nan))
+    fr = Frames(list(t), q.tolist())
+    assert len(fr) == 4 and fr.qpos.shape == (4, model.nq) and fr.qpos.dtype == float
+    assert fr.median_spacing() == pytest.approx(0.1) and Frames([0.0], q[:1]).median_spacing() == 0
+    seam = _seam()
+    with pytest.raises(InputError, match=r"bead_count must lie in \[0, 40\]"):
+        BeadPath(seam, count=[0, 41, 2, 3])
+    with pytest.raises(InputError, match=r"bead_points must be a finite \(K, 3\)"):
+        BeadPath(seam[:, :2])
+    path = BeadPath(seam)
+    assert path.site == "work_frame" and list(path.counts(3)) == [40.0, 40.0, 40.0]
+    with pytest.raises(InputError, match=r"bead_count must be a finite \(4,\) array"):
+        render_pass(model, fr, tmp_path / "x.mp4", bead=BeadPath(seam, count=[1, 2, 3]),
+                    settings=SMALL)
+    with pytest.raises(InputError, match="bead site 'nowhere'"):
+        render_pass(model, fr, tmp_path / "x.mp4", bead=BeadPath(seam, site="nowhere"),
+                    settings=SMALL)
+    ov = Overlay(["a\nb", None, ["c", "", "d\ne"], ("f",)], ok=np.array([1, 0, 1, 1]))
+    assert ov.lines == (("a", "b"), (), ("c", "", "d", "e"), ("f",))
+    assert ov.frame(1) == ((), False) and ov.frame(2)[1] is True
+    assert Overlay(ok=[True] * 4).frame(3) == ((), True)
+    with pytest.raises(InputError, match="overlay has 2 entries for 4 frames"):
+        render_pass(model, fr, tmp_path / "x.mp4", overlay=Overlay([[], []]), settings=SMALL)
+    with pytest.raises(InputError, match="overlay_ok has 3 entries for 4 frames"):
+        render_pass(model, fr, tmp_path / "x.mp4", overlay=Overlay(ok=[True] * 3),
+                    settings=SMALL)
+    assert list(tmp_path.iterdir()) == []  # refused before any file is made
+
+
 def test_default_progress_non_tty(capsys):
     cb = default_progress(20)
     for i in range(1, 21):

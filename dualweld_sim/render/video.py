@@ -258,29 +258,43 @@ class _Bead:
         the surface normal, out of a groove; toward the camera without normals); a capsule
         of that size shows no shading and costs ~40x more to draw on the CPU. Nearer
         segments are capsules."""
-        local = self.local_polyline(self.counts[frame])
-        if len(local) == 0:
+        world, crest = self.laid_world(data, frame)
+        if len(world) == 0:
             return 0
-        rot = data.site_xmat[self.site_id].reshape(3, 3)
-        origin = data.site_xpos[self.site_id]
-        world = local @ rot.T + origin  # only the laid points
-        crest = None if self.crest is None else \
-            self.local_polyline(self.counts[frame], self.crest) @ rot.T + origin
         free = scene.maxgeom - scene.ngeom
-        nseg = max(len(world) - 1, 1)
         if free <= 0:
             self._warn(f"scene geom buffer full ({scene.maxgeom}); bead not drawn")
             return 0
-        if nseg > free:
+        if len(world) - 1 > free:
             idx = np.unique(np.round(np.linspace(0, len(world) - 1, free + 1)).astype(int))
             world = world[idx]
             crest = None if crest is None else crest[idx]
             self._warn(f"bead decimated to {len(world) - 1} capsules to fit the scene geom buffer "
                        f"({scene.maxgeom}); raise VideoSettings.max_geom for full detail")
-        if len(world) == 1:
+        lone = len(world) == 1
+        if lone:
             world = np.repeat(world, 2, axis=0)  # a zero-length capsule: a sphere
             crest = None
-        cam = scene.camera[0]
+        across, lifted = self._on_screen(scene.camera[0], world, crest, height)
+        return self._add_geoms(scene, world, lifted, across, lines=not lone)
+
+    def laid_world(self, data: mujoco.MjData,
+                   frame: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """The bead laid at ``frame`` in world coordinates (m) for the site's current pose:
+        its points (M, 3) and its crest (M, 3), None without normals; M = 0 if none is laid."""
+        rot = data.site_xmat[self.site_id].reshape(3, 3)
+        origin = data.site_xpos[self.site_id]
+        world = self.local_polyline(self.counts[frame]) @ rot.T + origin
+        crest = None if self.crest is None or len(world) == 0 else \
+            self.local_polyline(self.counts[frame], self.crest) @ rot.T + origin
+        return world, crest
+
+    def _on_screen(self, cam: mujoco.MjvGLCamera, world: np.ndarray, crest: np.ndarray | None,
+                   height: int) -> tuple[np.ndarray, np.ndarray]:
+        """For bead points ``world`` (M, 3, m) seen by ``cam`` in a frame ``height`` pixels
+        high: each segment's tube width (M - 1,) in pixels, and the points (M, 3, m) a line is
+        drawn through: the crest, or without one the points lifted by the radius toward the
+        camera."""
         to_cam = np.asarray(cam.pos, dtype=float) - world
         dist = np.linalg.norm(to_cam, axis=1)
         if cam.orthographic:
@@ -290,13 +304,20 @@ class _Bead:
         across = 2.0 * self.radius / np.maximum(px[:-1], px[1:])  # tube width, pixels
         lifted = crest if crest is not None else \
             world + self.radius * to_cam / np.maximum(dist, 1e-9)[:, None]
+        return across, lifted
+
+    def _add_geoms(self, scene: mujoco.MjvScene, world: np.ndarray, lifted: np.ndarray,
+                   across: np.ndarray, lines: bool) -> int:
+        """Append one geom per segment of ``world`` (M, 3, m) to ``scene``: a line through
+        ``lifted`` of the tube's width where ``across`` (pixels) is at most LINE_BELOW_PX and
+        ``lines`` allows it, else a capsule of the bead radius. Returns M - 1."""
         geoms = scene.geoms
         base = scene.ngeom
         cap, line = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_LINE
         nadd = len(world) - 1
         for j in range(nadd):
             g = geoms[base + j]
-            if across[j] <= LINE_BELOW_PX and len(local) > 1:  # not a lone sphere
+            if across[j] <= LINE_BELOW_PX and lines:
                 mujoco.mjv_initGeom(g, line, self._zero3, self._zero3, self._eye9, self.rgba)
                 mujoco.mjv_connector(g, line, float(across[j]), lifted[j], lifted[j + 1])
             else:
