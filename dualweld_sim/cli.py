@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import traceback
 from collections.abc import Callable
 
 from .errors import DualweldError, InputError, Terminated
-from .report.atomic import handle_signals
+from .report.atomic import abandoned_workers, handle_signals
 
 EXIT_INTERNAL = 3
 
@@ -66,10 +67,25 @@ def main(argv: list[str] | None = None) -> int:
             return _main(argv)
         except KeyboardInterrupt:
             sys.stderr.write("dualweld: interrupted (SIGINT); outputs left as they were\n")
-            return 130
+            return _exit_now_if_abandoned(130)
         except Terminated as exc:
             sys.stderr.write(f"dualweld: terminated ({exc}); outputs left as they were\n")
-            return 128 + exc.signum
+            return _exit_now_if_abandoned(128 + exc.signum)
+
+
+def _exit_now_if_abandoned(code: int) -> int:
+    """``code``, or, when a signal left a worker thread inside a long C call (qhull, V-HACD,
+    a spline fit: report.atomic.interruptible), exit the process now with it: the interpreter's
+    shutdown would wait for that call to give up the GIL. The outputs were already unwound."""
+    if abandoned_workers():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        logging.shutdown()
+        os._exit(code)
+    return code
 
 
 def _main(argv: list[str] | None) -> int:

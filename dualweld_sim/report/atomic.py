@@ -25,8 +25,9 @@ import os
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any, TypeVar
 
 from ..errors import InputError, Terminated
 from . import generation as gen
@@ -42,6 +43,8 @@ HANDLED_SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None),
 
 _critical_depth = 0
 _pending: list[int] = []
+_handling = False
+T = TypeVar("T")
 
 
 def _read_umask() -> int:
@@ -100,12 +103,56 @@ def handle_signals() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    global _handling
     previous = {s: signal.signal(s, _on_signal) for s in HANDLED_SIGNALS}
+    was, _handling = _handling, True
     try:
         yield
     finally:
+        _handling = was
         for s, h in previous.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+#: how often (s) the main thread wakes while a worker runs a long call (the signal latency)
+_POLL_S = 0.05
+_workers: list[threading.Thread] = []
+
+
+def interruptible(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+    """``fn(*args, **kwargs)``, run so that SIGINT / SIGTERM take effect within ~0.1 s even
+    while it is inside one long C call (qhull, V-HACD, LAPACK, FITPACK), which Python's signal
+    handlers cannot interrupt: in the main thread, with :func:`handle_signals` active, ``fn``
+    runs in a daemon worker thread while the main thread waits in short timeouts, so the handler
+    runs and its exception propagates from here; the worker is abandoned (it holds nothing the
+    exit path needs, and :func:`abandoned_workers` tells the CLI to exit without waiting for it).
+    Elsewhere (another thread, no handlers installed) ``fn`` simply runs. Returns or raises what
+    ``fn`` does."""
+    if threading.current_thread() is not threading.main_thread() or not _handling:
+        return fn(*args, **kwargs)
+    box: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            box["value"] = fn(*args, **kwargs)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            box["error"] = exc
+
+    t = threading.Thread(target=work, name=f"dualweld-{getattr(fn, '__name__', 'work')}",
+                         daemon=True)
+    _workers.append(t)
+    t.start()
+    while t.is_alive():
+        t.join(_POLL_S)   # a signal's handler runs here, between two waits
+    _workers.remove(t)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+def abandoned_workers() -> bool:
+    """Whether a worker of :func:`interruptible` is still running (a signal left it)."""
+    return any(t.is_alive() for t in _workers)
 
 
 class StagedOutput:

@@ -22,7 +22,7 @@ SCHEMA: dict[str, set[str]] = {
     "motion": {"dt_s", "max_accel_deg_s2", "transition_speed_fraction", "approach_speed_mm_s"},
     "limits": {"max_planned_seam_deviation_mm", "max_seam_deviation_mm",
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
-               "min_clearance_mm"},
+               "min_clearance_mm", "budget_s", "budget_gb"},
     "sim": {"timestep_s"},
     "output": {"video", "width", "height", "fps", "plots"},
 }
@@ -43,13 +43,16 @@ class MotionSpec:
 
 @dataclass(frozen=True)
 class LimitsSpec:
-    """Check limits (m, rad)."""
+    """Check limits (m, rad), and the run's cost budget: wall time (s) and peak memory (bytes)
+    that the estimates of :mod:`dualweld_sim.budget` may not exceed."""
 
     max_planned_seam_deviation: float
     max_seam_deviation: float
     max_downhand_deviation: float
     max_torch_angle_deviation: float
     min_clearance: float
+    budget_s: float = 600.0
+    budget_bytes: float = 4e9
 
 
 @dataclass(frozen=True)
@@ -137,6 +140,8 @@ def _limits(r: SceneReader) -> LimitsSpec:
                                                       "max_torch_angle_deviation_deg", 0.1,
                                                       positive=True, hi=180.0)),
         min_clearance=r.number("limits", li, "min_clearance_mm", 5.0, lo=0.0, hi=1000.0) * 1e-3,
+        budget_s=r.number("limits", li, "budget_s", 600.0, lo=1.0, hi=1e6),
+        budget_bytes=r.number("limits", li, "budget_gb", 4.0, lo=0.1, hi=1e4) * 1e9,
     )
 
 
