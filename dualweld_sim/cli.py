@@ -11,12 +11,13 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 import traceback
 from collections.abc import Callable
 
 from .errors import DualweldError, InputError, Terminated
-from .report.atomic import abandoned_workers, handle_signals
+from .report.atomic import abandoned_workers, handle_signals, signal_seen
 
 EXIT_INTERNAL = 3
 
@@ -64,7 +65,11 @@ def _version() -> str:
 def main(argv: list[str] | None = None) -> int:
     with handle_signals():
         try:
-            return _main(argv)
+            code = _main(argv)
+            signum = signal_seen()
+            if signum is not None:   # its exception was swallowed by a library: still stop
+                raise KeyboardInterrupt if signum == signal.SIGINT else Terminated(signum)
+            return code
         except KeyboardInterrupt:
             sys.stderr.write("dualweld: interrupted (SIGINT); outputs left as they were\n")
             return _exit_now_if_abandoned(130)

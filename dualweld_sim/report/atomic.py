@@ -44,7 +44,16 @@ HANDLED_SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None),
 _critical_depth = 0
 _pending: list[int] = []
 _handling = False
+#: every handled signal received in the current handle_signals block: an exception raised in
+#: code that swallows BaseException (trimesh's optional imports do) is raised again from here
+_seen: list[int] = []
 T = TypeVar("T")
+
+
+def signal_seen() -> int | None:
+    """The first handled signal received within the current :func:`handle_signals` block, if
+    any: one whose exception some library swallowed still ends the run (the CLI checks)."""
+    return _seen[0] if _seen else None
 
 
 def _read_umask() -> int:
@@ -72,6 +81,7 @@ def _raise_for(signum: int) -> None:
 
 
 def _on_signal(signum: int, frame) -> None:  # noqa: ARG001 - signal handler signature
+    _seen.append(signum)
     if _critical_depth > 0:
         _pending.append(signum)   # raised when the critical section ends
         return
@@ -106,10 +116,13 @@ def handle_signals() -> Iterator[None]:
     global _handling
     previous = {s: signal.signal(s, _on_signal) for s in HANDLED_SIGNALS}
     was, _handling = _handling, True
+    seen = list(_seen)
+    _seen.clear()
     try:
         yield
     finally:
         _handling = was
+        _seen[:] = seen
         for s, h in previous.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 
@@ -145,6 +158,8 @@ def interruptible(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
     while t.is_alive():
         t.join(_POLL_S)   # a signal's handler runs here, between two waits
     _workers.remove(t)
+    if _seen and _critical_depth == 0:
+        _raise_for(_seen[0])   # received while the worker ran, or swallowed by a library
     if "error" in box:
         raise box["error"]
     return box["value"]
