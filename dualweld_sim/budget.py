@@ -173,15 +173,16 @@ _PLY_FACES = re.compile(rb"^element\s+face\s+(\d+)", re.MULTILINE)
 
 
 def count_lines(path: Path) -> int:
-    """Newlines in the file (cheap: read in blocks, nothing parsed); 0 if it cannot be read."""
-    n = 0
+    """Lines in the file (cheap: read in blocks, nothing parsed); 0 if it cannot be read."""
+    n, last = 0, b"\n"
     try:
         with open(path, "rb") as f:
             while block := f.read(1 << 22):
                 n += block.count(b"\n")
+                last = block[-1:]
     except OSError:
         return 0
-    return n + 1
+    return n + (last != b"\n")
 
 
 def count_faces(path: Path) -> int:
