@@ -47,6 +47,9 @@ log = logging.getLogger(__name__)
 SUPPORTED_SUFFIXES = (".stl", ".obj", ".ply")
 STEEL_DENSITY = 7850.0   # kg/m^3
 MAX_MESH_BYTES = 200_000_000
+#: more connected components than this (a triangle soup) get one hull of everything: a hull per
+#: component would cost one qhull call each (80k single-triangle components: minutes)
+MAX_COMPONENTS = 256
 
 
 def load_workpiece(path: str | Path, scale: float | tuple[float, float, float] = 1.0,
@@ -133,11 +136,20 @@ def convex_pieces(mesh: trimesh.Trimesh, method: str = "auto", *, max_hulls: int
         return _vhacd(mesh, max_hulls, vhacd_resolution), "vhacd"
     pieces: list[trimesh.Trimesh] = []
     used = set()
-    for comp in mesh.split(only_watertight=False):
+    n_comp = int(mesh.body_count)     # labels only: splitting 80k components costs minutes
+    if n_comp > MAX_COMPONENTS:
+        h = _hull(mesh)
+        if h is None:
+            raise InputError("the mesh has no volume: no convex hull for collision")
+        log.warning("the mesh has %d connected components (more than %d): one convex hull of "
+                    "all of them is used for collision", n_comp, MAX_COMPONENTS)
+        return [h], "hull"
+    comps = mesh.split(only_watertight=False)
+    skipped = 0
+    for comp in comps:
         h = _hull(comp)
         if h is None:
-            log.warning("a flat or tiny mesh component (%d faces) has no collision volume; "
-                        "skipped", len(comp.faces))
+            skipped += 1
             continue
         if method == "components":
             pieces.append(h)
@@ -158,6 +170,9 @@ def convex_pieces(mesh: trimesh.Trimesh, method: str = "auto", *, max_hulls: int
                         f"; {fill:.0%} more volume" if math.isfinite(fill) else "")
             pieces.append(h)
             used.add("components")
+    if skipped:
+        log.warning("%d flat or tiny mesh component(s) have no collision volume; skipped",
+                    skipped)
     if not pieces:
         raise InputError("the mesh has no component with volume: nothing to collide with")
     return pieces, "+".join(sorted(used))
@@ -210,7 +225,10 @@ def add_mesh_workpiece(spec: mujoco.MjSpec, body: mujoco.MjsBody, mesh: trimesh.
     F = np.asarray(mesh.faces, dtype=np.int64)
     if len(F) == 0 or not np.all(np.isfinite(V)):
         raise InputError(f"workpiece {name!r}: empty mesh or non-finite vertices")
-    pieces, method = convex_pieces(mesh, collision, max_hulls=max_hulls,
+    from ..report.atomic import interruptible
+
+    # qhull and V-HACD are long C calls: run where SIGINT / SIGTERM still take effect
+    pieces, method = interruptible(convex_pieces, mesh, collision, max_hulls=max_hulls,
                                    vhacd_resolution=vhacd_resolution)
     closed = bool(mesh.is_watertight and mesh.volume > 0)
     vis_mesh = spec.add_mesh(name=f"{name}_visual", uservert=V.ravel().tolist(),
