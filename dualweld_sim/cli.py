@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
+import signal
 import sys
 import traceback
 from collections.abc import Callable
 
 from .errors import DualweldError, InputError, Terminated
-from .report.atomic import handle_signals
+from .report.atomic import abandoned_workers, handle_signals, signal_seen
 
 EXIT_INTERNAL = 3
 
@@ -63,13 +65,32 @@ def _version() -> str:
 def main(argv: list[str] | None = None) -> int:
     with handle_signals():
         try:
-            return _main(argv)
+            code = _main(argv)
+            signum = signal_seen()
+            if signum is not None:   # its exception was swallowed by a library: still stop
+                raise KeyboardInterrupt if signum == signal.SIGINT else Terminated(signum)
+            return code
         except KeyboardInterrupt:
             sys.stderr.write("dualweld: interrupted (SIGINT); outputs left as they were\n")
-            return 130
+            return _exit_now_if_abandoned(130)
         except Terminated as exc:
             sys.stderr.write(f"dualweld: terminated ({exc}); outputs left as they were\n")
-            return 128 + exc.signum
+            return _exit_now_if_abandoned(128 + exc.signum)
+
+
+def _exit_now_if_abandoned(code: int) -> int:
+    """``code``, or, when a signal left a worker thread inside a long C call (qhull, V-HACD,
+    a spline fit: report.atomic.interruptible), exit the process now with it: the interpreter's
+    shutdown would wait for that call to give up the GIL. The outputs were already unwound."""
+    if abandoned_workers():
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        logging.shutdown()
+        os._exit(code)
+    return code
 
 
 def _main(argv: list[str] | None) -> int:
