@@ -23,8 +23,6 @@ def test_fuzz_subset(kind, n):
     assert c["refused"] > 0          # the generator does produce bad inputs
 
 
-@pytest.mark.xfail(strict=True, reason="robots/urdf.py (the NaN/inf helper's file): a <origin "
-                   "xyz> with a missing number ends in ValueError, exit 3 (issue 18)")
 def test_fuzz_urdf_subset():
     out = fuzz_inputs.fuzz(["urdfs"], 50, seed=1, time_limit=60.0, say=lambda s: None)
     assert out["results"]["urdfs"]["MISBEHAVED"] == 0, out["misbehaved"]["urdfs"]

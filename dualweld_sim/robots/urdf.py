@@ -181,8 +181,34 @@ def _load_urdf(source: str | Path):
         raise InputError(f"cannot parse URDF {str(path)!r}: {exc}") from exc
 
 
-def _origin(joint) -> np.ndarray:
-    return np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+def _origin(joint, where: str = "URDF") -> np.ndarray:
+    """The joint's origin as a 4x4 (identity when absent); InputError for a malformed one."""
+    if joint.origin is None:
+        return np.eye(4)
+    try:
+        T = np.asarray(joint.origin, dtype=float)
+    except (TypeError, ValueError):
+        T = np.zeros(0)
+    if T.shape != (4, 4):
+        raise InputError(f"{where}: joint {joint.name!r} has a malformed <origin> (xyz and rpy "
+                         "take three numbers each)")
+    return T
+
+
+def _axis(joint, where: str) -> np.ndarray:
+    """The joint's unit axis (x when absent); InputError unless three numbers, not all 0."""
+    try:
+        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0),
+                          dtype=float)
+    except (TypeError, ValueError):
+        axis = np.zeros(0)
+    if axis.shape != (3,):
+        raise InputError(f"{where}: joint {joint.name!r} has a malformed <axis> (xyz takes "
+                         "three numbers)")
+    norm = float(np.linalg.norm(axis))
+    if not norm > 0:
+        raise InputError(f"{where}: joint {joint.name!r} has a zero axis")
+    return axis / norm
 
 
 def _dyn(joint, attr: str) -> float:
@@ -373,7 +399,7 @@ def parse_chain(source: str | Path, base_link: str | None = None, tool_link: str
             j = parent_joint[link]
             if j.type != "fixed":
                 raise AssertionError("movable joint inside a fixed segment")
-            seq.append(_origin(j))
+            seq.append(_origin(j, where))
             link = j.parent
         T = np.eye(4)
         for O in seq[::-1]:
@@ -383,12 +409,9 @@ def parse_chain(source: str | Path, base_link: str | None = None, tool_link: str
     origins, axes = [], []
     prev_child = base
     for j in chain_joints:
-        axis = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-        norm = float(np.linalg.norm(axis))
-        if not norm > 0:
-            raise InputError(f"{where}: joint {j.name!r} has a zero axis")
-        origins.append(fixed_product(prev_child, j.parent) @ _origin(j))
-        axes.append(axis / norm)
+        axis = _axis(j, where)
+        origins.append(fixed_product(prev_child, j.parent) @ _origin(j, where))
+        axes.append(axis)
         prev_child = j.child
     T_base = np.eye(4)
     chain = UrdfChain(origins=np.array(origins), axes=np.array(axes), T_base=T_base,
