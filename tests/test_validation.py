@@ -2,7 +2,6 @@
 CSVs and URDFs refused naming the file; results independent of the BLAS thread count."""
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 import subprocess
@@ -13,7 +12,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from dualweld_sim import resources, scene
+from dualweld_sim import scene
 from dualweld_sim.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]

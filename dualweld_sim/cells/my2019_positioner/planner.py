@@ -18,7 +18,7 @@ from ...errors import IKFailed
 from ...kinematics.clik.follow import follow
 from ...kinematics.clik.options import OurLawOptions
 from ...kinematics.clik.start import START_SEEDS, solve_start_at
-from ...kinematics.clik.targets import TaskTargets, helix_targets, seam_targets, torch_frame
+from ...kinematics.clik.targets import TaskTargets, helix_targets, seam_targets
 from ...robots.fdv8 import RedundantCell
 from .scene import PositionerScene
 from ...seams.base import resample_arclength
