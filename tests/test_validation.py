@@ -341,3 +341,17 @@ def test_mitre_angles_that_make_no_mitred_bend_are_refused_at_read(tmp_path):
     assert msg.startswith(f"{p.name}:{_line(p, 'mitre_angles_deg')}: [workpiece] "
                           "mitre_angles_deg = [10.0, 45.0, 75.0]: ")
     assert "do not make a mitred bend" in msg and "with 3 mitres they are [" in msg
+
+
+def test_a_face_past_the_vertex_list_is_refused(tmp_path):
+    """A PLY face naming vertex 99 of 4 (found by scripts/fuzz_inputs.py: was IndexError,
+    exit 3)."""
+    from dualweld_sim.sim.mesh_workpiece import load_workpiece
+
+    p = tmp_path / "bad.ply"
+    p.write_text("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                 "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+                 "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 99\n")
+    with pytest.raises(InputError, match=r"bad.ply: triangle 1 uses vertex \[0, 1, 99\], but the "
+                                         r"file has 4 vertices"):
+        load_workpiece(p)

@@ -81,6 +81,7 @@ def load_workpiece(path: str | Path, scale: float | tuple[float, float, float] =
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise InputError(f"{path}: no triangles in the file")
     _refuse_non_finite(path, mesh)
+    _refuse_bad_faces(path, mesh)
     mesh.process()
     S = np.diag(np.r_[s, 1.0])
     mesh.apply_transform(T @ S)
@@ -207,6 +208,17 @@ def _refuse_non_finite(path: Path, mesh: trimesh.Trimesh) -> None:
     n = f"{len(bad)} vertex has" if len(bad) == 1 else f"{len(bad)} vertices have"
     raise InputError(f"{path}: vertex {k} is {V[k].tolist()}{where} ({n} NaN or infinite "
                      "coordinates): every coordinate must be a finite number")
+
+
+def _refuse_bad_faces(path: Path, mesh: trimesh.Trimesh) -> None:
+    """InputError naming the first triangle whose vertex index is not a vertex of the file
+    (an OBJ or PLY face pointing past the vertex list)."""
+    F = np.asarray(mesh.faces)
+    bad = np.flatnonzero(np.any((F < 0) | (F >= len(mesh.vertices)), axis=1))
+    if len(bad):
+        k = int(bad[0])
+        raise InputError(f"{path}: triangle {k} uses vertex {F[k].tolist()}, but the file has "
+                         f"{len(mesh.vertices)} vertices ({len(bad)} such triangles)")
 
 
 @dataclass(frozen=True, eq=False)
