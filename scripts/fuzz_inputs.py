@@ -444,21 +444,22 @@ def build_cases(kind: str, n: int, seed: int, work: Path) -> list[Path]:
     elif kind == "calibration":
         base_lines = (ROOT / "scenes/zhang2012_calibration.csv").read_text().splitlines()
         base_lines = [ln for ln in base_lines if ln and not ln.startswith("#")]
-        for i in range(n):
-            name, data = gen_calibration(rng, base_lines, i)
-            p = work / "cal" / name
-            p.parent.mkdir(exist_ok=True)
-            p.write_bytes(data)
-            out.append(p)
+        out += _write_cases(work / "cal", (gen_calibration(rng, base_lines, i) for i in range(n)))
     elif kind == "urdfs":
         base = (ROOT / "models/ur5e/ur5e.urdf").read_text()
-        for i in range(n):
-            name, data = gen_urdf(rng, base, i)
-            p = work / "urdf" / name
-            p.parent.mkdir(exist_ok=True)
-            p.write_bytes(data)
-            out.append(p)
+        out += _write_cases(work / "urdf", (gen_urdf(rng, base, i) for i in range(n)))
     return out
+
+
+def _write_cases(folder: Path, cases) -> list[Path]:
+    """Write generated (file name, bytes) cases into ``folder``, in order."""
+    folder.mkdir(exist_ok=True)
+    paths = []
+    for name, data in cases:
+        p = folder / name
+        p.write_bytes(data)
+        paths.append(p)
+    return paths
 
 
 def prepare(work: Path) -> None:
