@@ -127,3 +127,23 @@ def test_a_model_without_the_sensor_is_refused():
     t, q = _plan()
     with pytest.raises(ValueError, match="add_penetration_sensor"):
         simulate(spec.compile(), ARM, t, q)
+
+
+def test_rollout_calls_are_sized_by_the_clock_to_bound_the_signal_latency(monkeypatch):
+    """A rollout call is one C call that no signal handler interrupts: the calls are sized
+    to about ROLLOUT_CALL_S of work from the cost measured so far, between 1 and the cap."""
+    import dualweld_sim.sim.simulate as simmod
+
+    assert simmod.next_chunk(0, 0.0) == simmod.ROLLOUT_FIRST_SAMPLES
+    # 50 samples took 0.5 s (a loaded machine): 10 ms a sample -> 25 samples for 0.25 s
+    assert simmod.next_chunk(50, 0.5) == int(simmod.ROLLOUT_CALL_S / 0.01)
+    assert simmod.next_chunk(50, 1e-6) == simmod.ROLLOUT_SAMPLES      # capped
+    assert simmod.next_chunk(10, 100.0) == 1                           # never zero
+    # the clock changes only the chunking, never the result: one sample a call == one call
+    model = _two_link_spec().compile()
+    t, q = _plan()
+    monkeypatch.setattr(simmod, "ROLLOUT_CALL_S", 0.0)
+    single = simulate(model, ARM, t, q)
+    monkeypatch.setattr(simmod, "ROLLOUT_CALL_S", 1e9)
+    whole = simulate(model, ARM, t, q)
+    assert np.array_equal(single.qpos, whole.qpos) and np.array_equal(single.qvel, whole.qvel)

@@ -230,8 +230,24 @@ def servo_inputs(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarr
     return ServoInputs(ts=ts, ctrl=ctrl, qfrc=qfrc, sub=sub)
 
 
-#: plan samples per rollout call (between progress reports)
-ROLLOUT_SAMPLES = 1000
+#: at most this many plan samples per rollout call (between progress reports)
+ROLLOUT_SAMPLES = 5000
+#: plan samples of the first rollout call, which measures the cost of a sample
+ROLLOUT_FIRST_SAMPLES = 50
+#: wall time (s) aimed at per rollout call: a signal's handler runs only between two calls (a
+#: rollout is one long C call), so this bounds the SIGTERM/SIGINT latency of a simulation
+ROLLOUT_CALL_S = 0.25
+
+
+def next_chunk(done_samples: int, elapsed_s: float) -> int:
+    """Plan samples for the next rollout call, from the wall time the calls so far took:
+    about ``ROLLOUT_CALL_S`` of work, at least 1 and at most ``ROLLOUT_SAMPLES``. Results do not
+    depend on the chunking (the state and warm start carry over exactly), so sizing the calls
+    by the clock keeps the outputs deterministic."""
+    if done_samples <= 0:
+        return max(1, min(ROLLOUT_FIRST_SAMPLES, ROLLOUT_SAMPLES))
+    per_sample = max(elapsed_s, 1e-9) / done_samples
+    return int(max(1, min(ROLLOUT_SAMPLES, ROLLOUT_CALL_S / per_sample)))
 
 
 def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
@@ -273,8 +289,10 @@ def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
     spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
     controls = np.concatenate([u.ctrl, u.qfrc], axis=1)
     scratch = mujoco.MjData(m)
-    for i0 in range(0, N - 1, ROLLOUT_SAMPLES):
-        i1 = min(i0 + ROLLOUT_SAMPLES, N - 1)
+    i0, roll_s = 0, 0.0
+    while i0 < N - 1:
+        i1 = min(i0 + next_chunk(i0, roll_s), N - 1)
+        call0 = time.perf_counter()
         k0, k1 = i0 * u.sub, i1 * u.sub
         states, sens = rollout.rollout(m, d, state[None], controls[None, k0:k1],
                                        control_spec=spec,
@@ -292,6 +310,8 @@ def simulate(model: mujoco.MjModel, joint_names: list[str], t_plan: np.ndarray,
             mujoco.mj_collision(m, scratch)
             _record_contacts(model, scratch, collision_filter, seen, contacts)
         state = states[-1].copy()
+        roll_s += time.perf_counter() - call0
+        i0 = i1
         if progress is not None:
             progress(i1 / (N - 1))
     warnings = {name: int(d.warning[i].number) for name, i in WARNINGS.items()
