@@ -247,21 +247,28 @@ def test_reversed_wrist_axis_is_still_closed_form(ref, tmp_path):
         assert len(sols) and dp < TOL and dr < TOL
 
 
-def test_reversed_elbow_axis_falls_back_to_dls(ref, tmp_path):
-    """Joint 3 turning against joint 2 (alpha_2 = 180 deg) is outside the closed-form layout."""
+def test_reversed_elbow_axis_gets_the_closed_form_with_a_joint_sign(ref, tmp_path):
+    """Joint 3 turning against joint 2 (as on every Fanuc and Motoman) is the closed-form layout
+    with DH sign -1 on joint 3: theta_3 = -q_3 + offset. Complete: the generating joints are
+    among the solutions, every solution reaches the pose."""
     path = tmp_path / "flip3.urdf"
     path.write_text(_reframed_urdf(ref, 4, flip_axis=3))
     robot = load_robot(path)
-    assert isinstance(robot, UrdfRobot) and robot.ik_method == "dls"
-    assert "alpha" in robot.urdf.layout_problem
-    assert robot.urdf.dh is not None  # a DH description exists, just not the solver's layout
-    q = np.random.default_rng(14).uniform(ref.limits.lower, ref.limits.upper, size=(50, 6))
-    dp, dr = pose_diff(robot.fk(q), yourdfpy_fk(path, q, "tool", "base"))
-    assert dp < TOL and dr < TOL
-    dp, dr = pose_diff(robot.urdf.dh.fk(q), robot.fk(q))
+    assert isinstance(robot, UrdfArm) and robot.ik_method == "closed_form", \
+        robot.urdf.layout_problem
+    assert robot.ik_solver.name == "spherical"
+    assert [r.sign for r in robot.chain.rows] == [1.0, 1.0, -1.0, 1.0, 1.0, 1.0]
+    q = np.random.default_rng(14).uniform(ref.limits.lower, ref.limits.upper, size=(400, 6))
+    dp, dr = pose_diff(robot.fk(q[:50]), yourdfpy_fk(path, q[:50], "tool", "base"))
     assert dp < TOL and dr < TOL
     qf = q * [1, 1, -1, 1, 1, 1]  # q3 -> -q3 is the Table-1 arm
     dp, dr = pose_diff(robot.fk(qf), ref.fk(q))
+    assert dp < TOL and dr < TOL
+    T = robot.urdf.chain.fk(qf)
+    sols, ok = robot.ik_branches(T)
+    gap = np.abs(np.angle(np.exp(1j * (sols - qf[:, None, :])))).max(axis=-1)
+    assert np.where(ok, gap, np.inf).min(axis=1).max() < 1e-9
+    dp, dr = pose_diff(robot.urdf.chain.fk(sols[ok]), np.repeat(T[:, None], 8, axis=1)[ok])
     assert dp < TOL and dr < TOL
 
 
@@ -307,16 +314,21 @@ def test_ur5e_fk_agrees_with_published_dh_and_mujoco_import(ur):
         assert dp < TOL and dr < TOL, label
 
 
-def test_ur5e_takes_the_dls_path(ur):
-    assert isinstance(ur, UrdfRobot) and ur.ik_method == "dls"
-    assert "spherical wrist" in ur.urdf.layout_problem
+def test_ur5e_takes_the_offset_wrist_closed_form(ur):
+    assert isinstance(ur, UrdfArm) and ur.ik_method == "closed_form"
+    assert ur.ik_solver.name == "offset_wrist" and "offset wrist" in ur.ik_description
     assert ur.urdf.joint_names[0] == "shoulder_pan_joint" and ur.urdf.tool_link == "tool0"
     np.testing.assert_allclose(ur.limits.max_speed, np.pi, rtol=1e-15)
     np.testing.assert_allclose(ur.urdf.effort, [150, 150, 150, 28, 28, 28])
     assert ur.jacobian(np.zeros(6)).shape == (6, 6)
+    # the Jacobian of the DH description is the URDF chain's
+    q = np.random.default_rng(23).uniform(ur.limits.lower, ur.limits.upper, size=(20, 6))
+    np.testing.assert_allclose(ur.jacobian(q), ur.urdf.chain.jacobian(q), atol=1e-12)
 
 
-def test_ur5e_dls_ik_round_trip(ur):
+def test_ur5e_dls_ik_round_trip():
+    ur = load_robot(UR_URDF, force_dls=True)
+    assert isinstance(ur, UrdfRobot) and ur.ik_method == "dls"
     rng = np.random.default_rng(22)
     q = rng.uniform(ur.limits.lower, ur.limits.upper, size=(120, 6))
     T = ur.fk(q)

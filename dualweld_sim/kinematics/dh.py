@@ -25,13 +25,20 @@ class DHRow:
 
     For the modified convention ``alpha`` and ``a`` are alpha_{i-1} and a_{i-1} (as Craig and
     Table 1 of Zhang & Ouyang list them); for the standard convention they are alpha_i and a_i.
-    ``theta_offset`` is added to the joint variable: theta_i = q_i + theta_offset.
+    ``theta_offset`` and ``sign`` map the joint variable onto the DH angle:
+    theta_i = sign * q_i + theta_offset, with sign = +1 or -1 (-1: the joint turns against the
+    DH z axis, e.g. a Fanuc or Motoman joint 3 whose axis points against joint 2's).
     """
 
     alpha: float
     a: float
     d: float
     theta_offset: float = 0.0
+    sign: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.sign not in (1.0, -1.0):
+            raise ValueError(f"DH joint sign must be +1 or -1, got {self.sign!r}")
 
 
 def _rot_trans(ct, st, ca, sa, a, d, convention: DHConvention) -> np.ndarray:
@@ -84,6 +91,24 @@ class DHChain:
         """Number of joints."""
         return len(self.rows)
 
+    @property
+    def signs(self) -> np.ndarray:
+        """Per joint +1 or -1 (theta_i = sign_i q_i + offset_i), shape (n,)."""
+        return np.array([r.sign for r in self.rows], dtype=float)
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Per joint theta offset (rad), shape (n,)."""
+        return np.array([r.theta_offset for r in self.rows], dtype=float)
+
+    def theta(self, q: np.ndarray) -> np.ndarray:
+        """DH angles of joint vectors q (..., n): sign * q + offset (rad)."""
+        return np.asarray(q, dtype=float) * self.signs + self.offsets
+
+    def joints_from_theta(self, theta: np.ndarray) -> np.ndarray:
+        """Joint values of DH angles theta (..., n): (theta - offset) * sign (not wrapped)."""
+        return (np.asarray(theta, dtype=float) - self.offsets) * self.signs
+
     def link_transforms(self, q: np.ndarray) -> np.ndarray:
         """T_{i-1,i} for every joint: q (..., n) rad -> (..., n, 4, 4)."""
         q = np.asarray(q, dtype=float)
@@ -92,7 +117,7 @@ class DHChain:
         alpha = np.array([r.alpha for r in self.rows])
         a = np.array([r.a for r in self.rows])
         d = np.array([r.d for r in self.rows])
-        theta = q + np.array([r.theta_offset for r in self.rows])
+        theta = self.theta(q)
         return _rot_trans(np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha), a, d,
                           self.convention)
 
@@ -116,7 +141,10 @@ class DHChain:
                 cols = [tuple(np.array(v)[:, None] for v in f) for f in cols]
             return lead, cols
         theta = q.reshape(-1, self.n).T  # (n, N)
-        off = np.array([r.theta_offset for r in self.rows])
+        sg = self.signs
+        if np.any(sg != 1.0):
+            theta = theta * sg[:, None]
+        off = self.offsets
         if np.any(off):
             theta = theta + off[:, None]
         C, S = np.cos(theta), np.sin(theta)
@@ -154,7 +182,9 @@ class DHChain:
         dominates at N = 1: the closed-loop IK calls this thousands of times). Same recurrence
         and operation order; each frame comes back as a tuple of four [x, y, z] lists."""
         offs = [r.theta_offset for r in self.rows]
-        theta = q + np.array(offs) if any(offs) else q
+        sg = [r.sign for r in self.rows]
+        theta = q * np.array(sg) if any(v != 1.0 for v in sg) else q
+        theta = theta + np.array(offs) if any(offs) else theta
         C, S = np.cos(theta).tolist(), np.sin(theta).tolist()
         B = np.asarray(self.T_base, dtype=float)
         (x0, x1, x2), (y0, y1, y2), (z0, z1, z2), (p0, p1, p2) = \
@@ -247,7 +277,16 @@ class DHChain:
                 np.transpose(o, (2, 0, 1)).reshape(lead + (n, 3)))
 
     def _axes_from_columns(self, cols: list) -> tuple[np.ndarray, np.ndarray]:
-        """Joint axes z and points o as (n, 3, N) arrays from every frame's columns."""
+        """Joint axes z (each in the direction of positive q: the DH z times the joint's sign) and
+        points o as (n, 3, N) arrays from every frame's columns."""
+        z, o = self._dh_axes_from_columns(cols)
+        sg = self.signs
+        if np.any(sg != 1.0):
+            z = z * sg[:, None, None]
+        return z, o
+
+    def _dh_axes_from_columns(self, cols: list) -> tuple[np.ndarray, np.ndarray]:
+        """DH z axes and points on them as (n, 3, N) arrays from every frame's columns."""
         if self.convention is DHConvention.MODIFIED:
             # joint i turns about z of frame i
             z = np.stack([c[2] for c in cols])

@@ -49,7 +49,8 @@ def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
 
     Returns ``q`` (..., 8, 6) in (-pi, pi] and ``reachable`` (..., 8): False where that branch
     does not reach the pose (no joint-range check here). At a wrist singularity theta4 is set to
-    ``theta4_ref`` (joint value, rad) and theta6 takes the rest of the rotation.
+    ``theta4_ref`` (joint value, rad) and theta6 takes the rest of the rotation. Joint signs
+    and offsets of the rows are applied: q_i = sign_i (theta_i - offset_i).
     """
     T = np.asarray(T, dtype=float)
     eye = np.eye(4)
@@ -61,7 +62,8 @@ def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
     rows = chain.rows
     a1, a2, a3 = rows[1].a, rows[2].a, rows[3].a
     d1, D, d4, d6 = rows[0].d, rows[1].d + rows[2].d, rows[3].d, rows[5].d
-    off = np.array([r.theta_offset for r in rows])
+    off = chain.offsets
+    sg = chain.signs
     lead = T.shape[:-2]
 
     # rotation columns and the wrist centre as separate (...,) arrays (no small-matrix products)
@@ -138,7 +140,8 @@ def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
         M00 = c23 * u0 - s23 * R20
         M10 = -v0
         # theta5 = 0 (or pi): fix theta4, give theta6 the remaining rotation about z
-        t4 = np.broadcast_to(np.asarray(theta4_ref, dtype=float) + off[3], lead)[..., None, None]
+        t4 = np.broadcast_to(sg[3] * np.asarray(theta4_ref, dtype=float) + off[3],
+                             lead)[..., None, None]
         t4 = np.broadcast_to(t4, sing.shape)
         t5 = np.where(c5 >= 0.0, 0.0, np.pi)
         # N = Ry(-t5)^T Rz(t4)^T M = Rz(t6)
@@ -151,16 +154,17 @@ def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
         th5a = np.where(sing, t5, th5a)
         th6a = np.where(sing, t6, th6a)
 
-    # joint values, wrapped at their own shape, then laid out as (..., 2, 2, 2, 6)
+    # joint values (q = sign (theta - offset)), wrapped at their own shape, then laid out as
+    # (..., 2, 2, 2, 6)
     q = np.empty(lead + (2, 2, 2, 6))
-    q[..., 0] = _wrap(th1 - off[0])[..., :, None, None]
-    q[..., 1] = _wrap(th2 - off[1])[..., None]
-    q[..., 2] = _wrap(th3 - off[2])[..., None]
-    q[..., 0, 3] = _wrap(th4a - off[3])
-    q[..., 1, 3] = _wrap(th4a + np.pi - off[3])
-    q[..., 0, 4] = _wrap(th5a - off[4])
-    q[..., 1, 4] = _wrap(-th5a - off[4])
-    q[..., 0, 5] = _wrap(th6a - off[5])
-    q[..., 1, 5] = _wrap(th6a + np.pi - off[5])
+    q[..., 0] = _wrap(sg[0] * (th1 - off[0]))[..., :, None, None]
+    q[..., 1] = _wrap(sg[1] * (th2 - off[1]))[..., None]
+    q[..., 2] = _wrap(sg[2] * (th3 - off[2]))[..., None]
+    q[..., 0, 3] = _wrap(sg[3] * (th4a - off[3]))
+    q[..., 1, 3] = _wrap(sg[3] * (th4a + np.pi - off[3]))
+    q[..., 0, 4] = _wrap(sg[4] * (th5a - off[4]))
+    q[..., 1, 4] = _wrap(sg[4] * (-th5a - off[4]))
+    q[..., 0, 5] = _wrap(sg[5] * (th6a - off[5]))
+    q[..., 1, 5] = _wrap(sg[5] * (th6a + np.pi - off[5]))
     reach = np.broadcast_to((ok1[..., None] & ok2)[..., None, None], lead + (2, 2, 2))
     return q.reshape(lead + (8, 6)), reach.reshape(lead + (8,))

@@ -1,13 +1,16 @@
-"""A 6-axis arm: its DH chain, joint ranges and speed limits, with FK, Jacobian and exact IK."""
+"""A 6-axis arm: its DH chain, joint ranges and speed limits, with FK, Jacobian and exact IK.
+
+The IK is the closed-form solver of :mod:`dualweld_sim.kinematics.closed_form` that accepts the
+chain's layout (spherical wrist or UR-type offset wrist); ``Arm.ik_solver`` names it.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..kinematics import branches
+from ..kinematics import branches, closed_form
 from ..kinematics.dh import DHChain
-from ..kinematics.ik_spherical import check_layout, ik_all
 
 
 @dataclass(frozen=True)
@@ -38,7 +41,23 @@ class Arm:
     ik_weights: np.ndarray | None = field(default=None)
 
     def __post_init__(self) -> None:
-        check_layout(self.chain)
+        # ValueError (naming what does not fit each solver) unless a closed form applies
+        object.__setattr__(self, "_solver", closed_form.select(self.chain))
+
+    @property
+    def ik_solver(self) -> closed_form.ClosedFormSolver:
+        """The closed-form solver this arm's IK uses."""
+        return self._solver
+
+    @property
+    def ik_description(self) -> str:
+        """Which IK this arm gets, in words (``scene check``)."""
+        return self._solver.description
+
+    def _solve(self, T: np.ndarray, free_ref: np.ndarray | float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """All branches of poses T (..., 4, 4): q (..., 8, 6), reachable (..., 8)."""
+        return self._solver.solve(self.chain, T, free_ref)
 
     @property
     def n(self) -> int:
@@ -62,21 +81,24 @@ class Arm:
 
     def ik_branches(self, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
                     ) -> tuple[np.ndarray, np.ndarray]:
-        """The 8 closed-form branches of poses T (..., 4, 4): q (..., 8, 6) in (-pi, pi], reachable mask."""
-        return ik_all(self.chain, T, theta4_ref)
+        """The 8 closed-form branches of poses T (..., 4, 4): q (..., 8, 6) in (-pi, pi], reachable mask.
+
+        ``theta4_ref``: the value of the joint free at a wrist singularity (joint 4 for a
+        spherical wrist, joint 6 for an offset wrist: ``ik_solver.free_joint``)."""
+        return self._solve(T, theta4_ref)
 
     def ik(self, T: np.ndarray, q_ref: np.ndarray | None = None) -> np.ndarray:
         """Every in-range joint vector reaching the single pose T (4, 4): (k, 6), k may be 0.
 
         Includes the +-2pi twins of joints whose range exceeds 360 deg. Sorted by weighted
-        distance to ``q_ref`` when given (nearest first). At a wrist singularity theta4 is taken
-        from ``q_ref`` (0 without it).
+        distance to ``q_ref`` when given (nearest first). At a wrist singularity the free joint
+        (``ik_solver.free_joint``) is taken from ``q_ref`` (0 without it).
         """
         T = np.asarray(T, dtype=float)
         if T.shape != (4, 4):
             raise ValueError(f"ik takes one 4x4 pose, got shape {T.shape}")
-        t4 = 0.0 if q_ref is None else float(q_ref[3])
-        q, reach = ik_all(self.chain, T, t4)
+        t4 = 0.0 if q_ref is None else float(q_ref[self._solver.free_joint])
+        q, reach = self._solve(T, t4)
         lo, hi = self.limits.lower, self.limits.upper
         sols = branches.expand_twins(q[reach], lo, hi)
         sols = branches.unique_rows(sols)
@@ -92,7 +114,8 @@ class Arm:
         """
         T = np.asarray(T, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
-        # theta4 at a wrist singularity: hold the start value (tracking then keeps it continuous)
-        q, reach = ik_all(self.chain, T, np.atleast_2d(q_start)[0, 3])
+        # the free joint at a wrist singularity: hold the start value (tracking then keeps it
+        # continuous)
+        q, reach = self._solve(T, np.atleast_2d(q_start)[0, self._solver.free_joint])
         return branches.track(q, reach, q_start, self.weights, self.limits.lower,
                               self.limits.upper)

@@ -8,16 +8,18 @@ problem), then recognises its structure:
    ``T_base`` and ``T_flange``) is extracted from the joint axis lines at q = 0 (common normals
    between consecutive axes) and verified against the URDF's own forward kinematics at random
    in-range configurations (to 1e-9 m / 1e-9);
-2. if it verifies and has the ortho-parallel, spherical-wrist layout of the closed-form solver
-   (``ik_spherical.check_layout``), the result is a :class:`UrdfArm` -- an :class:`Arm`, with the
-   exact 8-branch IK -- and ``ik_method == "closed_form"``;
+2. if it verifies and has a layout one of the closed-form solvers accepts
+   (:mod:`dualweld_sim.kinematics.closed_form`: the ortho-parallel spherical wrist, or the
+   UR-type offset wrist), the result is a :class:`UrdfArm` -- an :class:`Arm`, with the exact
+   8-branch IK -- and ``ik_method == "closed_form"``;
 3. otherwise a :class:`UrdfRobot` with the same fk / jacobian / limits / ik / track interface,
    whose IK is the damped least-squares Newton solver of :mod:`dualweld_sim.kinematics.dls`
    (``ik_method == "dls"``; ``urdf.layout_problem`` says why the closed form does not apply).
 
 Frames: poses are tool-link frames in the base-link frame, metres and radians. Joint i of the
 chain is the i-th revolute joint from the base; its angle is the URDF joint position (no sign
-change, no offset), so q means the same thing to yourdfpy, MuJoCo's URDF import and this module.
+change, no offset: the DH description carries per-joint signs and offsets instead), so q means
+the same thing to yourdfpy, MuJoCo's URDF import and this module.
 """
 from __future__ import annotations
 
@@ -27,9 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..kinematics import branches, dls
+from ..kinematics import branches, closed_form, dls
 from ..kinematics.dh import DHChain, DHConvention, DHRow
-from ..kinematics.ik_spherical import check_layout
 from .arm import Arm, JointLimits
 
 N_JOINTS = 6
@@ -465,11 +466,26 @@ def _snap_angle(x: float) -> float:
     return float(x) + 0.0  # + 0.0: no -0.0
 
 
+def joint_signs(z: np.ndarray) -> np.ndarray:
+    """DH joint signs (n,) for joint axes z (n, 3) (unit, at q = 0): +1, except -1 for a joint
+    whose axis is parallel to and points against the previous joint's DH z (after that one's
+    own sign), so that consecutive parallel axes have alpha = 0, never 180 deg (the closed-form
+    layouts need alpha_2 = 0; Fanuc and Motoman joint 3 turns against joint 2)."""
+    n = len(z)
+    signs = np.ones(n)
+    for i in range(n - 1):
+        zi = z[i] * signs[i]
+        if np.linalg.norm(np.cross(zi, z[i + 1])) <= PARALLEL_EPS and zi @ z[i + 1] < 0:
+            signs[i + 1] = -1.0
+    return signs
+
+
 def extract_mdh(chain: UrdfChain) -> DHChain:
     """A modified-DH chain (Craig) with the same FK as ``chain`` (to be verified by the caller).
 
-    Standard axis-line construction at q = 0: z_i is joint i's axis (its URDF direction, so
-    theta_i = q_i + offset_i), x_i the common normal from axis i to axis i+1 and frame i's
+    Standard axis-line construction at q = 0: z_i is joint i's axis, in its URDF direction
+    (theta_i = q_i + offset_i) unless it is parallel to and against the previous DH z, then
+    reversed (theta_i = -q_i + offset_i, see :func:`joint_signs`), x_i the common normal from axis i to axis i+1 and frame i's
     origin its foot on axis i. Parallel axes: the normal through the foot of the previous normal
     (d_i = 0); intersecting axes: x_i = +-(z_i x z_i+1). Frame 0 is frame 1 at q = 0 (alpha_0 =
     a_0 = d_1 = 0) and ``T_base`` places it; frame n sits where the tool origin projects onto the
@@ -481,6 +497,8 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
     F = chain.frames(np.zeros(n))
     z = np.einsum("nij,nj->ni", F[:, :3, :3], chain.axes)
     z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    signs = joint_signs(z)
+    z = z * signs[:, None]
     p = F[:, :3, 3]
     T_tool = F[-1] @ chain.T_tool
     o = np.zeros((n, 3))
@@ -540,7 +558,7 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
         frames[i, :3, 2] = z[i]
         frames[i, :3, 3] = o[i]
         frames[i, 3, 3] = 1.0
-    rows = [DHRow(alpha=0.0, a=0.0, d=0.0, theta_offset=0.0)]
+    rows = [DHRow(alpha=0.0, a=0.0, d=0.0, theta_offset=0.0, sign=float(signs[0]))]
     for i in range(1, n):
         T = np.linalg.inv(frames[i - 1]) @ frames[i]
         R, t = T[:3, :3], T[:3, 3]
@@ -548,7 +566,7 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
         theta = _snap_angle(float(np.arctan2(-R[0, 1], R[0, 0])))
         a = _snap_len(float(t[0]))
         d = _snap_len(float(-np.sin(alpha) * t[1] + np.cos(alpha) * t[2]))
-        rows.append(DHRow(alpha=alpha, a=a, d=d, theta_offset=theta))
+        rows.append(DHRow(alpha=alpha, a=a, d=d, theta_offset=theta, sign=float(signs[i])))
     T_base = frames[0].copy()
     T_flange = np.linalg.inv(frames[-1]) @ T_tool
     return DHChain(rows=tuple(rows), convention=DHConvention.MODIFIED, T_base=T_base,
@@ -710,7 +728,7 @@ def _build_info(source: str | Path, base_link: str | None, tool_link: str | None
         problem = f"DH extraction failed: {exc}"
     if dh is not None:
         try:
-            check_layout(dh)
+            closed_form.select(dh)
         except ValueError as exc:
             problem = str(exc)
     out = UrdfInfo(path=Path(source), robot_name=info["robot_name"], base_link=info["base_link"],
@@ -725,15 +743,17 @@ def load_robot(source: str | Path, name: str | None = None, *, base_link: str | 
                tool_link: str | None = None, ik_weights: np.ndarray | None = None,
                force_dls: bool = False) -> UrdfArm | UrdfRobot:
     """A robot model from a URDF file: :class:`UrdfArm` (closed-form IK) when the chain has the
-    ortho-parallel spherical-wrist layout, else :class:`UrdfRobot` (DLS IK); ``.ik_method`` says
+    layout of a closed-form solver, else :class:`UrdfRobot` (DLS IK); ``.ik_method`` says
     which. ``force_dls`` takes the DLS path even when the closed form applies."""
     info, raw = _build_info(source, base_link, tool_link)
     limits = JointLimits(lower=raw["lower"], upper=raw["upper"], max_speed=raw["velocity"])
     name = name or info.robot_name
     where = f"{Path(source).name}, {info.base_link} -> {info.tool_link}"
     if info.dh is not None and info.layout_problem is None and not force_dls:
+        solver = closed_form.select(info.dh)
         return UrdfArm(name=name, chain=info.dh, limits=limits,
-                       description=f"URDF {where}; closed-form IK (extracted modified DH)",
+                       description=f"URDF {where}; {solver.name} closed-form IK (extracted "
+                                   "modified DH)",
                        ik_weights=ik_weights, ik_method="closed_form", urdf=info)
     return UrdfRobot(name=name, urdf=info, limits=limits,
                      description=f"URDF {where}; damped least-squares IK",
