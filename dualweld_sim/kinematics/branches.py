@@ -37,12 +37,32 @@ def expand_twins(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
     return np.concatenate(out, axis=0)
 
 
+#: above this many rows unique_rows compares in blocks (the pairwise table would be large)
+_UNIQUE_BLOCK = 1024
+
+
 def unique_rows(q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Drop joint vectors that repeat another within tol (rad); keeps first occurrences."""
-    keep: list[int] = []
-    for i in range(len(q)):
-        if all(np.max(np.abs(q[i] - q[j])) > tol for j in keep):
-            keep.append(i)
+    """Drop joint vectors that repeat another within tol (rad); keeps first occurrences.
+
+    Row i is dropped iff an earlier kept row is within tol of it (max abs difference). The
+    pairwise comparison is one numpy operation (an arm with +-360 deg on every joint has 512
+    twins of its 8 branches); only rows that have an earlier close row are then visited in
+    order to apply the rule exactly.
+    """
+    q = np.asarray(q, dtype=float)
+    k = len(q)
+    if k < 2:
+        return q
+    earlier = np.zeros((k, k), dtype=bool)
+    for a in range(0, k, _UNIQUE_BLOCK):
+        blk = q[a:a + _UNIQUE_BLOCK]
+        earlier[a:a + _UNIQUE_BLOCK] = np.max(np.abs(blk[:, None, :] - q[None, :, :]),
+                                              axis=-1) <= tol
+    earlier = np.tril(earlier, -1)
+    keep = np.ones(k, dtype=bool)
+    for i in np.flatnonzero(earlier.any(axis=1)):
+        if np.any(earlier[i] & keep):
+            keep[i] = False
     return q[keep]
 
 

@@ -37,6 +37,20 @@ _REGISTRY["ur5e"] = _urdf_robot("ur5e", "ur5e", "ur5e")
 _CELLS.update({"zhang2012_arm_urdf": ("zhang2012",), "ur5e": ("zhang2012",)})
 
 
+def _opw_robot(key: str, name: str) -> Callable[[], Arm]:
+    def make():
+        from .opw import bundled
+        return bundled(key, name)()
+    return make
+
+
+# robots given by OPW parameters (robots.opw: opw_kinematics' tested example sets, limits from
+# the ros-industrial URDFs)
+_REGISTRY["abb_irb2400_opw"] = _opw_robot("abb_irb2400_10", "abb_irb2400_opw")
+_REGISTRY["kuka_kr6_r700_sixx_opw"] = _opw_robot("kuka_kr6_r700_sixx", "kuka_kr6_r700_sixx_opw")
+_CELLS.update({"abb_irb2400_opw": ("zhang2012",), "kuka_kr6_r700_sixx_opw": ("zhang2012",)})
+
+
 def _fdv8():
     from .fdv8 import make_fdv8
     return make_fdv8()
@@ -69,4 +83,13 @@ def get(name: str, cell: str | None = None) -> Arm:
     return _REGISTRY[name]()
 
 
-__all__ = ["Arm", "JointLimits", "get", "names", "register"]
+def ik_summary(robot) -> str:
+    """Which IK ``robot`` gets and why, in words (``scene check``): the closed-form solver of an
+    Arm, or damped least squares with the reason no closed form applies."""
+    desc = getattr(robot, "ik_description", None)
+    if desc:
+        return desc
+    return f"{getattr(robot, 'ik_method', 'unknown')} IK ({type(robot).__name__})"
+
+
+__all__ = ["Arm", "JointLimits", "get", "ik_summary", "names", "register"]

@@ -23,6 +23,8 @@ the same thing to yourdfpy, MuJoCo's URDF import and this module.
 """
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,7 +35,11 @@ from ..kinematics import branches, closed_form, dls
 from ..kinematics.dh import DHChain, DHConvention, DHRow
 from .arm import Arm, JointLimits
 
+log = logging.getLogger(__name__)
+
 N_JOINTS = 6
+#: DLS tracking longer than this (s) reports its progress every this many seconds
+PROGRESS_S = 5.0
 #: DH extraction must reproduce the URDF FK to this (m for positions, rotation-matrix entries)
 VERIFY_TOL = 1e-9
 #: random configurations used for that check
@@ -616,6 +622,13 @@ class UrdfRobot:
         return self.urdf.chain
 
     @property
+    def ik_description(self) -> str:
+        """Which IK this robot gets and why (``scene check``)."""
+        why = self.urdf.layout_problem or "closed form not requested (force_dls)"
+        return (f"damped least squares, numeric: may miss solutions, ~10 ms per pose "
+                f"(no closed form: {why})")
+
+    @property
     def n(self) -> int:
         return self.urdf.chain.n
 
@@ -676,37 +689,46 @@ class UrdfRobot:
     def track(self, T: np.ndarray, q_start: np.ndarray) -> branches.TrackResult:
         """Continuous joint path through poses T (N, 4, 4) from q_start (6,) or (C, 6).
 
-        Each sample is a Newton continuation from the previous one; where that fails, the
-        in-range DLS solution nearest (weighted) to the previous sample is taken; where none
-        exists the previous joints are held and ``ok`` is False. ``branch`` is 0 (-1 where none).
+        Each sample is a Newton continuation from the previous one (all C tracks in one batched
+        DLS call per sample); where that fails, the in-range DLS solution nearest (weighted) to
+        the previous sample is taken; where none exists the previous joints are held and ``ok``
+        is False. ``branch`` is 0 (-1 where none). A track longer than PROGRESS_S logs its
+        progress (a warning, so the command line shows it) every PROGRESS_S seconds.
         """
         T = np.asarray(T, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
-        if q_start.ndim == 2:
-            res = [self.track(T, qs) for qs in q_start]
-            return branches.TrackResult(q=np.stack([r.q for r in res]),
-                                        branch=np.stack([r.branch for r in res]),
-                                        ok=np.stack([r.ok for r in res]),
-                                        max_step=np.stack([r.max_step for r in res]))
+        single = q_start.ndim == 1
+        starts = np.atleast_2d(q_start)
         lo, hi = self.limits.lower, self.limits.upper
-        N = len(T)
-        q = np.empty((N, self.n))
-        ok = np.zeros(N, dtype=bool)
-        step = np.zeros(N)
-        prev = np.clip(q_start, lo, hi)
+        N, C = len(T), len(starts)
+        q = np.empty((C, N, self.n))
+        ok = np.zeros((C, N), dtype=bool)
+        step = np.zeros((C, N))
+        prev = np.clip(starts, lo, hi)
+        t0 = last = time.perf_counter()
         for i in range(N):
-            r = dls.solve(self._fk_jac, T[i], lo, hi, prev[None], max_iter=60)
-            if r.converged[0]:
-                new, found = r.q[0], True
-            else:
-                sols = self.ik(T[i], q_ref=prev)
-                found = len(sols) > 0
-                new = sols[0] if found else prev
-            q[i], ok[i] = new, found
+            new = prev.copy()
+            found = np.zeros(C, dtype=bool)
+            if C:
+                r = dls.solve(self._fk_jac, T[i], lo, hi, prev, max_iter=60)
+                new[r.converged] = r.q[r.converged]
+                found |= r.converged
+            for c in np.flatnonzero(~found):
+                sols = self.ik(T[i], q_ref=prev[c])
+                if len(sols):
+                    new[c], found[c] = sols[0], True
+            q[:, i], ok[:, i] = new, found
             if i:
-                step[i] = np.max(np.abs(new - prev))
+                step[:, i] = np.max(np.abs(new - prev), axis=-1)
             prev = new
-        return branches.TrackResult(q=q, branch=np.where(ok, 0, -1), ok=ok, max_step=step)
+            now = time.perf_counter()
+            if now - last >= PROGRESS_S:
+                last = now
+                log.warning("%s: DLS tracking (no closed-form IK), sample %d of %d for %d "
+                            "start configuration(s), %.0f s so far", self.name, i + 1, N, C,
+                            now - t0)
+        res = branches.TrackResult(q=q, branch=np.where(ok, 0, -1), ok=ok, max_step=step)
+        return res.row(0) if single else res
 
 
 def _build_info(source: str | Path, base_link: str | None, tool_link: str | None

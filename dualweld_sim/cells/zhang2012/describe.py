@@ -37,7 +37,7 @@ def describe(sc: ZhangScene) -> dict:
                      "alpha_deg": float(np.rad2deg(sc.seam_alpha))}
     return {
         "robots": [{"name": f"r{k}", "model": sc.robot_model, "joints": arm.n,
-                    "ik": "closed form, all branches (spherical wrist)"} for k in (1, 2)],
+                    "ik": robots.ik_summary(arm)} for k in (1, 2)],
         "tools": {"torch_T_E1_T1": pose(sc.T_E1_T1), "gripper_T_E2_T2": pose(sc.T_E2_T2)},
         "frames": {"T_R1_R2": pose(sc.T_R1_R2), "T_R1_R2_source": sc.T_R1_R2_source,
                    "T_T2_u": pose(sc.T_T2_u)},
