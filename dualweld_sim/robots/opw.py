@@ -301,7 +301,8 @@ class OpwArm(Arm):
         for i in range(6):
             O = ch.origins[i]
             xyz, rpy = O[:3, 3], _rpy(O[:3, :3])
-            lo, hi, v = self.limits.lower[i], self.limits.upper[i], self.limits.max_speed[i]
+            lo, hi, v = (float(self.limits.lower[i]), float(self.limits.upper[i]),
+                         float(self.limits.max_speed[i]))
             lines += [f'  <link name="link_{i + 1}"/>',
                       f'  <joint name="joint_{i + 1}" type="revolute">',
                       f'    <parent link="{parent}"/><child link="link_{i + 1}"/>',
@@ -312,7 +313,7 @@ class OpwArm(Arm):
             parent = f"link_{i + 1}"
         lines += ['  <link name="tool0"/>', '  <joint name="link_6-tool0" type="fixed">',
                   '    <parent link="link_6"/><child link="tool0"/>',
-                  f'    <origin xyz="0 0 {self.opw.c4!r}" rpy="0 0 0"/>', '  </joint>',
+                  f'    <origin xyz="0 0 {float(self.opw.c4)!r}" rpy="0 0 0"/>', '  </joint>',
                   '</robot>', '']
         return "\n".join(lines)
 
