@@ -5,7 +5,9 @@
 Every case runs after a warm-up over repeated runs and reports median / min / max; every figure
 is also given as a ratio against a baseline measured in the same run, so it holds on a noisy
 machine. Cases (``--only`` names): ``ik`` (closed-form IK, all solutions, and FK, batches of
-10k poses; peer: roboticstoolbox-python 1.5), ``clik`` (the helix of My et al.; baselines: the
+10k poses; peer: roboticstoolbox-python 1.5), ``ik_arms`` (the batched IK of each closed-form
+solver -- spherical, spherical with a reversed joint 3, UR offset wrist, OPW -- per pose, against
+the same arm's FK and the Table-1 IK), ``clik`` (the helix of My et al.; baselines: the
 paper's eq. (13) at 1 kHz and mink), ``seam2`` (the seam-2 run without video and its parts;
 baselines: bare MuJoCo loops), ``render`` (frames/s against a bare ``mujoco.Renderer`` loop, and
 the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams).
@@ -172,6 +174,57 @@ def bench_ik_fk(n: int = N_POSES, peer_poses: int = 300) -> dict:
     except Exception as exc:
         out["ik_peer_error"] = _err(exc)
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Batched closed-form IK of every solver kind, against the same arm's FK and the Table-1 IK
+# ---------------------------------------------------------------------------------------------
+def _ik_arms() -> dict:
+    """One arm per closed-form path: the Table-1 arm (spherical), the same with joint 3 reversed
+    (DH sign -1, the Fanuc / Motoman case), the UR5e (offset wrist) and the KR6 R700 sixx given
+    by its OPW parameters (OPW's own IK)."""
+    from dualweld_sim.kinematics.dh import DHChain
+
+    t1 = robots.get("zhang2012_arm")
+    rows = list(t1.chain.rows)
+    rows[2] = dataclasses.replace(rows[2], sign=-1.0)
+    flipped = dataclasses.replace(t1, name="zhang2012_arm_j3_reversed",
+                                  chain=DHChain(rows=tuple(rows), convention=t1.chain.convention))
+    return {"zhang2012_arm": t1, "j3_reversed": flipped, "ur5e": robots.get("ur5e"),
+            "kuka_kr6_r700_sixx_opw": robots.get("kuka_kr6_r700_sixx_opw")}
+
+
+def bench_ik_arms(quick: bool, n: int = N_POSES) -> dict:
+    """Per arm: all-branch IK of n poses (us per pose), the same arm's FK of the same joints
+    (the baseline, timed in alternation with it: ``ik_vs_fk``), and the ratio to the Table-1
+    arm's IK timed in alternation too (``ik_vs_table1_ik``); target <= 3 us per pose."""
+    arms = _ik_arms()
+    base = arms["zhang2012_arm"]
+    rng = np.random.default_rng(0)
+    repeat = 3 if quick else 7
+    out: dict = {"poses": n, "target_us_per_pose": 3.0}
+    qb = rng.uniform(base.limits.lower, base.limits.upper, size=(n, 6))
+    Tb = base.fk(qb)
+    for name, arm in arms.items():
+        q = rng.uniform(arm.limits.lower, arm.limits.upper, size=(n, 6))
+        T = arm.fk(q)
+        r_ik, r_fk = paired(lambda: arm.ik_branches(T), lambda: arm.fk(q), repeat=repeat)
+        r_ik2, r_base = paired(lambda: arm.ik_branches(T), lambda: base.ik_branches(Tb),
+                               repeat=repeat)
+        sols, ok = arm.ik_branches(T[:1000])
+        gap = np.abs(np.angle(np.exp(1j * (sols - q[:1000, None, :])))).max(axis=-1)
+        out[name] = {
+            "solver": "opw" if getattr(arm, "opw", None) is not None else arm.ik_solver.name,
+            "ik_us_per_pose": r_ik["median_s"] / n * 1e6,
+            "fk_us_per_pose": r_fk["median_s"] / n * 1e6,
+            "ik_vs_fk": r_ik["median_s"] / r_fk["median_s"],
+            "ik_vs_table1_ik": r_ik2["median_s"] / r_base["median_s"],
+            "generating_joints_max_gap_rad": float(np.where(ok, gap, np.inf).min(axis=1).max()),
+            "solutions_per_pose": float(ok.sum(axis=1).mean()),
+        }
+    out["ik_arms_worst_us_per_pose"] = max(v["ik_us_per_pose"] for v in out.values()
+                                           if isinstance(v, dict))
+    return {"ik_arms": out}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -630,7 +683,7 @@ def machine() -> dict:
     return info
 
 
-CASES = {"ik": lambda q: bench_ik_fk(), "clik": bench_clik, "seam2": bench_seam2,
+CASES = {"ik": lambda q: bench_ik_fk(), "ik_arms": bench_ik_arms, "clik": bench_clik, "seam2": bench_seam2,
          "render": bench_render, "scaling": bench_scaling}
 
 
