@@ -1,12 +1,18 @@
 """Choosing among IK solutions: joint-range filtering, +-2pi twins, and branch tracking on a path."""
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
+log = logging.getLogger(__name__)
+
 #: a joint value this close (rad) outside its range is taken as on the limit
 LIMIT_TOL = 1e-9
+#: tracking from many starts that runs longer than this (s) reports progress every PROGRESS_S
+PROGRESS_S = 5.0
 
 
 def in_range(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -201,6 +207,8 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     The rule is sequential (each sample depends on the one before), but it is evaluated in
     verified batches (see :func:`_track_one`), so the cost is a few numpy calls per branch
     change rather than per sample; the result is bit-for-bit the sample-by-sample one.
+    Tracking from many starts (an arm with +-360 deg joints has up to 64 twins per branch)
+    that takes longer than PROGRESS_S logs its progress (a warning: the command line shows it).
     """
     q_start = np.asarray(q_start, dtype=float)
     single = q_start.ndim == 1
@@ -214,9 +222,15 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     ok = np.zeros((C, N), dtype=bool)
     step = np.zeros((C, N))
     if N:
+        t0 = last = time.perf_counter()
         for c in range(C):
             q[c], branch[c], ok[c], step[c] = _track_one(solutions, valid, starts[c], weights,
                                                          lower, upper)
+            now = time.perf_counter()
+            if now - last >= PROGRESS_S and c + 1 < C:
+                last = now
+                log.warning("tracking %d samples from %d start configurations: %d done, "
+                            "%.0f s so far", N, C, c + 1, now - t0)
     if single:
         return TrackResult(q=q[0], branch=branch[0], ok=ok[0], max_step=step[0])
     return TrackResult(q=q, branch=branch, ok=ok, max_step=step)
