@@ -3,6 +3,8 @@ UR offset wrist, completeness on 1000 random in-range configurations, and the Fa
 controller mapping."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -240,3 +242,29 @@ def test_fanuc_controller_joints_round_trip_and_keep_the_forearm_level(real_arms
     np.testing.assert_array_equal(ident.to_controller(q), q)
     with pytest.raises(KeyError, match="known"):
         controller_joints.mapping(arm, "nosuch")
+
+
+def test_ur5e_seam2_scene_plans_to_its_reason(tmp_path):
+    """The seam-2 scene with the UR5e on both sides (base frames given: the calibration record is
+    the Table-1 arms'): the spot is beyond the UR5e's reach, and planning says so (r1, reach)
+    instead of running for minutes."""
+    from dualweld_sim import scene
+    from dualweld_sim.cells.zhang2012.planner import plan_pass
+
+    text = (Path(__file__).resolve().parents[1] / "scenes" / "zhang2012_seam2.toml").read_text()
+    lines = []
+    for line in text.splitlines():
+        if line.startswith("calibration ="):
+            line = 'T_R1_R2_xyz_mm = [1700.0, 1650.0, 0.0]\nT_R1_R2_rpy_deg = [0.0, 0.0, -90.0]'
+        elif line.startswith(("tool1_mm", "tool2_mm")):
+            continue
+        lines.append(line.replace('model = "zhang2012_arm"', 'model = "ur5e"'))
+    path = tmp_path / "ur5e_seam2.toml"
+    path.write_text("\n".join(lines) + "\n")
+    task = scene.load(path)
+    assert task.robot_model == "ur5e"
+    plan = plan_pass(task, robots.get("ur5e"))
+    f = plan.failure
+    assert f is not None and (f.robot, f.segment, f.cause, f.time) == ("r1", "approach", "reach",
+                                                                      0.0)
+    assert "[1000.0, 600.0, 300.0] mm" in f.detail
