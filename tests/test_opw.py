@@ -172,3 +172,25 @@ def test_scene_opw_table_refusals_name_the_key(over, message):
     with pytest.raises(InputError, match=message) as exc:
         opw.from_table(_table(**over), "scene.toml:12: [robots.r1] opw")
     assert str(exc.value).startswith("scene.toml:12: [robots.r1] opw")
+
+
+def test_opw_urdf_converts_to_a_mujoco_arm_whose_flange_is_the_opw_fk(tmp_path):
+    import mujoco
+
+    from dualweld_sim.robots.urdf_mjcf import urdf_to_mjcf
+
+    arm = robots.get("abb_irb2400_opw")
+    path = tmp_path / "irb2400_opw.urdf"
+    path.write_text(arm.urdf_text())
+    model = urdf_to_mjcf(path).compile()
+    data = mujoco.MjData(model)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "flange")
+    q = np.random.default_rng(6).uniform(arm.limits.lower, arm.limits.upper, size=(30, 6))
+    worst = 0.0
+    for qk, Tk in zip(q, arm.fk(q)):
+        data.qpos[:6] = qk
+        mujoco.mj_kinematics(model, data)
+        worst = max(worst, np.abs(data.site_xpos[site] - Tk[:3, 3]).max(),
+                    np.abs(data.site_xmat[site].reshape(3, 3) - Tk[:3, :3]).max())
+    assert model.nq == 6 and worst < 1e-12
+    assert np.all(model.body_mass[model.jnt_bodyid] > 0)  # every moving link has mass

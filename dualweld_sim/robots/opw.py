@@ -290,20 +290,27 @@ class OpwArm(Arm):
                ) -> tuple[np.ndarray, np.ndarray]:
         return inverse(self.opw, T, free_ref)
 
-    def urdf_text(self, name: str | None = None) -> str:
+    def urdf_text(self, name: str | None = None, radius: float = 0.06) -> str:
         """The arm as a URDF document: links base_link, link_1..link_6, tool0 (the flange),
-        joints joint_1..joint_6 with this arm's axes, limits and speeds; capsule-free (no
-        geometry: kinematics only)."""
+        joints joint_1..joint_6 with this arm's axes, limits and speeds. Each link gets a
+        cylinder of ``radius`` (m) from its joint to the next one as visual and collision
+        geometry and a uniform-cylinder inertia (steel density; envelopes, not the maker's
+        data), so MuJoCo's URDF import can simulate it."""
         ch = self.opw.urdf_chain()
         name = name or self.name
-        lines = [f'<robot name="{name}">', '  <link name="base_link"/>']
+        lines = [f'<robot name="{name}">',
+                 '  <mujoco><compiler discardvisual="false" fusestatic="false"/></mujoco>',
+                 '  <link name="base_link"/>']
         parent = "base_link"
+        ends = [ch.origins[i + 1][:3, 3] for i in range(5)] + [np.array([0.0, 0.0,
+                                                                           self.opw.c4])]
         for i in range(6):
             O = ch.origins[i]
             xyz, rpy = O[:3, 3], _rpy(O[:3, :3])
             lo, hi, v = (float(self.limits.lower[i]), float(self.limits.upper[i]),
                          float(self.limits.max_speed[i]))
-            lines += [f'  <link name="link_{i + 1}"/>',
+            lines += [f'  <link name="link_{i + 1}">', *_cylinder_link(ends[i], radius),
+                      '  </link>',
                       f'  <joint name="joint_{i + 1}" type="revolute">',
                       f'    <parent link="{parent}"/><child link="link_{i + 1}"/>',
                       f'    <origin xyz="{_fmt(xyz)}" rpy="{_fmt(rpy)}"/>',
@@ -316,6 +323,31 @@ class OpwArm(Arm):
                   f'    <origin xyz="0 0 {float(self.opw.c4)!r}" rpy="0 0 0"/>', '  </joint>',
                   '</robot>', '']
         return "\n".join(lines)
+
+
+def _cylinder_link(end: np.ndarray, radius: float) -> list[str]:
+    """URDF <inertial>, <visual>, <collision> of a cylinder from the link origin to ``end``
+    (m, in the link frame; a short stub along z when the two coincide)."""
+    end = np.asarray(end, dtype=float)
+    L = float(np.linalg.norm(end))
+    if L < 2 * radius:
+        end, L = np.array([0.0, 0.0, 2 * radius]), 2 * radius
+    z = end / L
+    # rotation taking the cylinder's z onto the segment
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
+    x = x / np.linalg.norm(x)
+    R = np.column_stack([x, np.cross(z, x), z])
+    rpy, mid = _rpy(R), 0.5 * end
+    m = 7850.0 * np.pi * radius ** 2 * L
+    ia = m * (3 * radius ** 2 + L ** 2) / 12.0
+    ic = 0.5 * m * radius ** 2
+    origin = f'<origin xyz="{_fmt(mid)}" rpy="{_fmt(rpy)}"/>'
+    geom = f'<geometry><cylinder radius="{radius!r}" length="{L!r}"/></geometry>'
+    return [f'    <inertial>{origin}<mass value="{m!r}"/>'
+            f'<inertia ixx="{ia!r}" ixy="0" ixz="0" iyy="{ia!r}" iyz="0" izz="{ic!r}"/>'
+            '</inertial>',
+            f'    <visual>{origin}{geom}</visual>',
+            f'    <collision>{origin}{geom}</collision>']
 
 
 def _fmt(v) -> str:
