@@ -17,10 +17,10 @@ with numpy; its ``chain`` (modified DH, from :meth:`OpwParameters.urdf_chain` th
 to round-off (tests). :meth:`OpwArm.urdf_text` writes the arm as a URDF (the model a MuJoCo cell
 can be generated from).
 
-Scene key (a robot of a scene's ``[robots]`` table given by its OPW parameters), see
-:func:`from_table`::
+Scene key (a robot of a scene's ``[robots]`` table given by its OPW parameters: ``opw`` for
+both robots, ``r1_opw`` / ``r2_opw`` for one), see :func:`from_table`::
 
-    opw = { a1_mm = 100, a2_mm = -135, b_mm = 0, c1_mm = 615, c2_mm = 705, c3_mm = 755,
+    r1_opw = { a1_mm = 100, a2_mm = -135, b_mm = 0, c1_mm = 615, c2_mm = 705, c3_mm = 755,
             c4_mm = 85, offsets_deg = [0, 0, -90, 0, 0, 0], signs = [1, 1, 1, 1, 1, 1],
             lower_deg = [...], upper_deg = [...], speed_deg_s = [...] }
 """
