@@ -268,3 +268,20 @@ def test_ur5e_seam2_scene_plans_to_its_reason(tmp_path):
     assert f is not None and (f.robot, f.segment, f.cause, f.time) == ("r1", "approach", "reach",
                                                                       0.0)
     assert "[1000.0, 600.0, 300.0] mm" in f.detail
+
+
+def test_rounded_pi_half_urdf_keeps_the_closed_form_and_the_urdf_arms_solutions(tmp_path):
+    """ur_description writes pi/2 as 1.570796327 (2e-10 off): the DH description is snapped
+    onto the layout (within 1e-9) and each closed-form solution is polished on the URDF chain,
+    so the solutions are the URDF arm's: generating joints within 1e-9 rad, FK residual ~1e-15."""
+    from dualweld_sim import resources
+
+    text = resources.model_file("ur5e/ur5e.urdf").read_text()
+    path = tmp_path / "ur5e_rounded.urdf"
+    path.write_text(text.replace("1.5707963267948966", "1.570796327"))
+    arm = load_robot(path)
+    assert isinstance(arm, UrdfArm) and arm.ik_solver.name == "offset_wrist"
+    assert 1e-11 < max(arm.urdf.dh_error) < 1e-9   # the DH arm is not exactly the URDF's
+    q = np.random.default_rng(33).uniform(arm.limits.lower, arm.limits.upper, size=(300, 6))
+    worst_gen, res, _ = completeness(arm, q, arm.urdf.chain.fk)
+    assert worst_gen < TOL and res < 1e-13

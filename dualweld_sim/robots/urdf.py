@@ -40,6 +40,10 @@ log = logging.getLogger(__name__)
 N_JOINTS = 6
 #: DLS tracking longer than this (s) reports its progress every this many seconds
 PROGRESS_S = 5.0
+#: a closed-form URDF arm whose DH description misses the URDF FK by more than this (m /
+#: rotation entry) has its IK solutions polished on the URDF chain, by this many Newton steps
+POLISH_ABOVE = 1e-13
+POLISH_STEPS = 2
 #: DH extraction must reproduce the URDF FK to this (m for positions, rotation-matrix entries)
 VERIFY_TOL = 1e-9
 #: random configurations used for that check
@@ -47,8 +51,11 @@ VERIFY_SAMPLES = 64
 #: |z_i x z_i+1| below this: parallel axes; common-normal lengths below LENGTH_EPS: intersecting
 PARALLEL_EPS = 1e-9
 LENGTH_EPS = 1e-10
-#: extracted lengths and angles this close to 0 / a multiple of 90 deg are snapped onto it
-SNAP_EPS = 1e-12
+#: extracted lengths (m) and angles (rad) this close to 0 / a multiple of 90 deg are snapped
+#: onto it: real URDFs write pi/2 rounded (ur_description: rpy 1.570796327, 2e-10 off), which
+#: would otherwise miss the closed-form layouts; the snapped chain must still reproduce the
+#: URDF's FK to VERIFY_TOL
+SNAP_EPS = 1e-9
 #: alpha_0..alpha_5 of the closed-form layout (ik_spherical); x-axis signs are chosen to meet it
 _LAYOUT_ALPHA = np.deg2rad([0.0, -90.0, 0.0, -90.0, 90.0, -90.0])
 
@@ -597,10 +604,34 @@ def _verification_configs(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class UrdfArm(Arm):
-    """An :class:`Arm` read from a URDF whose DH description has the closed-form layout."""
+    """An :class:`Arm` read from a URDF whose DH description has the closed-form layout.
+
+    Where the DH description matches the URDF only to round-off of the URDF's own numbers (a
+    rounded pi/2 in an rpy: more than POLISH_ABOVE), each closed-form solution is polished by
+    POLISH_STEPS Newton step(s) on the URDF chain's pose error, so the solutions are the URDF arm's, not the
+    DH arm's (1e-10 apart in pose, up to 1e-5 rad in joints near a singularity).
+    """
 
     ik_method: str = "closed_form"
     urdf: UrdfInfo | None = None
+
+    def _solve(self, T: np.ndarray, free_ref: np.ndarray | float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        q, reach = super()._solve(T, free_ref)
+        if self.urdf is None or max(self.urdf.dh_error) <= POLISH_ABOVE:
+            return q, reach
+        T = np.asarray(T, dtype=float)
+        Tt = np.broadcast_to(T[..., None, :, :], q.shape[:-1] + (4, 4))
+        flat_q, flat_T = q[reach], Tt[reach]
+        for _ in range(POLISH_STEPS):
+            # the URDF's pose error; the DH Jacobian (1e-10 from the URDF's: the step still
+            # cuts the error to ~1e-20)
+            e = dls.pose_error(self.urdf.chain.fk(flat_q), flat_T)
+            J = self.chain.jacobian(flat_q)
+            flat_q = flat_q + dls._damped_step(J, e, np.full(len(flat_q), 1e-12))
+        q = q.copy()
+        q[reach] = np.pi - np.mod(np.pi - flat_q, 2.0 * np.pi)
+        return q, reach
 
 
 @dataclass(frozen=True)
