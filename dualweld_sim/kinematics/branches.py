@@ -1,12 +1,18 @@
 """Choosing among IK solutions: joint-range filtering, +-2pi twins, and branch tracking on a path."""
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
+log = logging.getLogger(__name__)
+
 #: a joint value this close (rad) outside its range is taken as on the limit
 LIMIT_TOL = 1e-9
+#: tracking from many starts that runs longer than this (s) reports progress every PROGRESS_S
+PROGRESS_S = 5.0
 
 
 def in_range(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -37,12 +43,32 @@ def expand_twins(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
     return np.concatenate(out, axis=0)
 
 
+#: above this many rows unique_rows compares in blocks (the pairwise table would be large)
+_UNIQUE_BLOCK = 1024
+
+
 def unique_rows(q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Drop joint vectors that repeat another within tol (rad); keeps first occurrences."""
-    keep: list[int] = []
-    for i in range(len(q)):
-        if all(np.max(np.abs(q[i] - q[j])) > tol for j in keep):
-            keep.append(i)
+    """Drop joint vectors that repeat another within tol (rad); keeps first occurrences.
+
+    Row i is dropped iff an earlier kept row is within tol of it (max abs difference). The
+    pairwise comparison is one numpy operation (an arm with +-360 deg on every joint has 512
+    twins of its 8 branches); only rows that have an earlier close row are then visited in
+    order to apply the rule exactly.
+    """
+    q = np.asarray(q, dtype=float)
+    k = len(q)
+    if k < 2:
+        return q
+    earlier = np.zeros((k, k), dtype=bool)
+    for a in range(0, k, _UNIQUE_BLOCK):
+        blk = q[a:a + _UNIQUE_BLOCK]
+        earlier[a:a + _UNIQUE_BLOCK] = np.max(np.abs(blk[:, None, :] - q[None, :, :]),
+                                              axis=-1) <= tol
+    earlier = np.tril(earlier, -1)
+    keep = np.ones(k, dtype=bool)
+    for i in np.flatnonzero(earlier.any(axis=1)):
+        if np.any(earlier[i] & keep):
+            keep[i] = False
     return q[keep]
 
 
@@ -181,6 +207,8 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     The rule is sequential (each sample depends on the one before), but it is evaluated in
     verified batches (see :func:`_track_one`), so the cost is a few numpy calls per branch
     change rather than per sample; the result is bit-for-bit the sample-by-sample one.
+    Tracking from many starts (an arm with +-360 deg joints has up to 64 twins per branch)
+    that takes longer than PROGRESS_S logs its progress (a warning: the command line shows it).
     """
     q_start = np.asarray(q_start, dtype=float)
     single = q_start.ndim == 1
@@ -194,9 +222,15 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     ok = np.zeros((C, N), dtype=bool)
     step = np.zeros((C, N))
     if N:
+        t0 = last = time.perf_counter()
         for c in range(C):
             q[c], branch[c], ok[c], step[c] = _track_one(solutions, valid, starts[c], weights,
                                                          lower, upper)
+            now = time.perf_counter()
+            if now - last >= PROGRESS_S and c + 1 < C:
+                last = now
+                log.warning("tracking %d samples from %d start configurations: %d done, "
+                            "%.0f s so far", N, C, c + 1, now - t0)
     if single:
         return TrackResult(q=q[0], branch=branch[0], ok=ok[0], max_step=step[0])
     return TrackResult(q=q, branch=branch, ok=ok, max_step=step)

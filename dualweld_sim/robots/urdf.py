@@ -8,31 +8,42 @@ problem), then recognises its structure:
    ``T_base`` and ``T_flange``) is extracted from the joint axis lines at q = 0 (common normals
    between consecutive axes) and verified against the URDF's own forward kinematics at random
    in-range configurations (to 1e-9 m / 1e-9);
-2. if it verifies and has the ortho-parallel, spherical-wrist layout of the closed-form solver
-   (``ik_spherical.check_layout``), the result is a :class:`UrdfArm` -- an :class:`Arm`, with the
-   exact 8-branch IK -- and ``ik_method == "closed_form"``;
+2. if it verifies and has a layout one of the closed-form solvers accepts
+   (:mod:`dualweld_sim.kinematics.closed_form`: the ortho-parallel spherical wrist, or the
+   UR-type offset wrist), the result is a :class:`UrdfArm` -- an :class:`Arm`, with the exact
+   8-branch IK -- and ``ik_method == "closed_form"``;
 3. otherwise a :class:`UrdfRobot` with the same fk / jacobian / limits / ik / track interface,
    whose IK is the damped least-squares Newton solver of :mod:`dualweld_sim.kinematics.dls`
    (``ik_method == "dls"``; ``urdf.layout_problem`` says why the closed form does not apply).
 
 Frames: poses are tool-link frames in the base-link frame, metres and radians. Joint i of the
 chain is the i-th revolute joint from the base; its angle is the URDF joint position (no sign
-change, no offset), so q means the same thing to yourdfpy, MuJoCo's URDF import and this module.
+change, no offset: the DH description carries per-joint signs and offsets instead), so q means
+the same thing to yourdfpy, MuJoCo's URDF import and this module.
 """
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..kinematics import branches, dls
+from ..kinematics import branches, closed_form, dls
 from ..kinematics.dh import DHChain, DHConvention, DHRow
-from ..kinematics.ik_spherical import check_layout
 from .arm import Arm, JointLimits
 
+log = logging.getLogger(__name__)
+
 N_JOINTS = 6
+#: DLS tracking longer than this (s) reports its progress every this many seconds
+PROGRESS_S = 5.0
+#: a closed-form URDF arm whose DH description misses the URDF FK by more than this (m /
+#: rotation entry) has its IK solutions polished on the URDF chain, by this many Newton steps
+POLISH_ABOVE = 1e-13
+POLISH_STEPS = 2
 #: DH extraction must reproduce the URDF FK to this (m for positions, rotation-matrix entries)
 VERIFY_TOL = 1e-9
 #: random configurations used for that check
@@ -40,8 +51,11 @@ VERIFY_SAMPLES = 64
 #: |z_i x z_i+1| below this: parallel axes; common-normal lengths below LENGTH_EPS: intersecting
 PARALLEL_EPS = 1e-9
 LENGTH_EPS = 1e-10
-#: extracted lengths and angles this close to 0 / a multiple of 90 deg are snapped onto it
-SNAP_EPS = 1e-12
+#: extracted lengths (m) and angles (rad) this close to 0 / a multiple of 90 deg are snapped
+#: onto it: real URDFs write pi/2 rounded (ur_description: rpy 1.570796327, 2e-10 off), which
+#: would otherwise miss the closed-form layouts; the snapped chain must still reproduce the
+#: URDF's FK to VERIFY_TOL
+SNAP_EPS = 1e-9
 #: alpha_0..alpha_5 of the closed-form layout (ik_spherical); x-axis signs are chosen to meet it
 _LAYOUT_ALPHA = np.deg2rad([0.0, -90.0, 0.0, -90.0, 90.0, -90.0])
 
@@ -465,11 +479,26 @@ def _snap_angle(x: float) -> float:
     return float(x) + 0.0  # + 0.0: no -0.0
 
 
+def joint_signs(z: np.ndarray) -> np.ndarray:
+    """DH joint signs (n,) for joint axes z (n, 3) (unit, at q = 0): +1, except -1 for a joint
+    whose axis is parallel to and points against the previous joint's DH z (after that one's
+    own sign), so that consecutive parallel axes have alpha = 0, never 180 deg (the closed-form
+    layouts need alpha_2 = 0; Fanuc and Motoman joint 3 turns against joint 2)."""
+    n = len(z)
+    signs = np.ones(n)
+    for i in range(n - 1):
+        zi = z[i] * signs[i]
+        if np.linalg.norm(np.cross(zi, z[i + 1])) <= PARALLEL_EPS and zi @ z[i + 1] < 0:
+            signs[i + 1] = -1.0
+    return signs
+
+
 def extract_mdh(chain: UrdfChain) -> DHChain:
     """A modified-DH chain (Craig) with the same FK as ``chain`` (to be verified by the caller).
 
-    Standard axis-line construction at q = 0: z_i is joint i's axis (its URDF direction, so
-    theta_i = q_i + offset_i), x_i the common normal from axis i to axis i+1 and frame i's
+    Standard axis-line construction at q = 0: z_i is joint i's axis, in its URDF direction
+    (theta_i = q_i + offset_i) unless it is parallel to and against the previous DH z, then
+    reversed (theta_i = -q_i + offset_i, see :func:`joint_signs`), x_i the common normal from axis i to axis i+1 and frame i's
     origin its foot on axis i. Parallel axes: the normal through the foot of the previous normal
     (d_i = 0); intersecting axes: x_i = +-(z_i x z_i+1). Frame 0 is frame 1 at q = 0 (alpha_0 =
     a_0 = d_1 = 0) and ``T_base`` places it; frame n sits where the tool origin projects onto the
@@ -481,6 +510,8 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
     F = chain.frames(np.zeros(n))
     z = np.einsum("nij,nj->ni", F[:, :3, :3], chain.axes)
     z = z / np.linalg.norm(z, axis=-1, keepdims=True)
+    signs = joint_signs(z)
+    z = z * signs[:, None]
     p = F[:, :3, 3]
     T_tool = F[-1] @ chain.T_tool
     o = np.zeros((n, 3))
@@ -540,7 +571,7 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
         frames[i, :3, 2] = z[i]
         frames[i, :3, 3] = o[i]
         frames[i, 3, 3] = 1.0
-    rows = [DHRow(alpha=0.0, a=0.0, d=0.0, theta_offset=0.0)]
+    rows = [DHRow(alpha=0.0, a=0.0, d=0.0, theta_offset=0.0, sign=float(signs[0]))]
     for i in range(1, n):
         T = np.linalg.inv(frames[i - 1]) @ frames[i]
         R, t = T[:3, :3], T[:3, 3]
@@ -548,7 +579,7 @@ def extract_mdh(chain: UrdfChain) -> DHChain:
         theta = _snap_angle(float(np.arctan2(-R[0, 1], R[0, 0])))
         a = _snap_len(float(t[0]))
         d = _snap_len(float(-np.sin(alpha) * t[1] + np.cos(alpha) * t[2]))
-        rows.append(DHRow(alpha=alpha, a=a, d=d, theta_offset=theta))
+        rows.append(DHRow(alpha=alpha, a=a, d=d, theta_offset=theta, sign=float(signs[i])))
     T_base = frames[0].copy()
     T_flange = np.linalg.inv(frames[-1]) @ T_tool
     return DHChain(rows=tuple(rows), convention=DHConvention.MODIFIED, T_base=T_base,
@@ -573,10 +604,34 @@ def _verification_configs(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class UrdfArm(Arm):
-    """An :class:`Arm` read from a URDF whose DH description has the closed-form layout."""
+    """An :class:`Arm` read from a URDF whose DH description has the closed-form layout.
+
+    Where the DH description matches the URDF only to round-off of the URDF's own numbers (a
+    rounded pi/2 in an rpy: more than POLISH_ABOVE), each closed-form solution is polished by
+    POLISH_STEPS Newton step(s) on the URDF chain's pose error, so the solutions are the URDF arm's, not the
+    DH arm's (1e-10 apart in pose, up to 1e-5 rad in joints near a singularity).
+    """
 
     ik_method: str = "closed_form"
     urdf: UrdfInfo | None = None
+
+    def _solve(self, T: np.ndarray, free_ref: np.ndarray | float
+               ) -> tuple[np.ndarray, np.ndarray]:
+        q, reach = super()._solve(T, free_ref)
+        if self.urdf is None or max(self.urdf.dh_error) <= POLISH_ABOVE:
+            return q, reach
+        T = np.asarray(T, dtype=float)
+        Tt = np.broadcast_to(T[..., None, :, :], q.shape[:-1] + (4, 4))
+        flat_q, flat_T = q[reach], Tt[reach]
+        for _ in range(POLISH_STEPS):
+            # the URDF's pose error; the DH Jacobian (1e-10 from the URDF's: the step still
+            # cuts the error to ~1e-20)
+            e = dls.pose_error(self.urdf.chain.fk(flat_q), flat_T)
+            J = self.chain.jacobian(flat_q)
+            flat_q = flat_q + dls._damped_step(J, e, np.full(len(flat_q), 1e-12))
+        q = q.copy()
+        q[reach] = np.pi - np.mod(np.pi - flat_q, 2.0 * np.pi)
+        return q, reach
 
 
 @dataclass(frozen=True)
@@ -596,6 +651,13 @@ class UrdfRobot:
     @property
     def chain(self) -> UrdfChain:
         return self.urdf.chain
+
+    @property
+    def ik_description(self) -> str:
+        """Which IK this robot gets and why (``scene check``)."""
+        why = self.urdf.layout_problem or "closed form not requested (force_dls)"
+        return (f"damped least squares, numeric: may miss solutions, ~10 ms per pose "
+                f"(no closed form: {why})")
 
     @property
     def n(self) -> int:
@@ -658,37 +720,46 @@ class UrdfRobot:
     def track(self, T: np.ndarray, q_start: np.ndarray) -> branches.TrackResult:
         """Continuous joint path through poses T (N, 4, 4) from q_start (6,) or (C, 6).
 
-        Each sample is a Newton continuation from the previous one; where that fails, the
-        in-range DLS solution nearest (weighted) to the previous sample is taken; where none
-        exists the previous joints are held and ``ok`` is False. ``branch`` is 0 (-1 where none).
+        Each sample is a Newton continuation from the previous one (all C tracks in one batched
+        DLS call per sample); where that fails, the in-range DLS solution nearest (weighted) to
+        the previous sample is taken; where none exists the previous joints are held and ``ok``
+        is False. ``branch`` is 0 (-1 where none). A track longer than PROGRESS_S logs its
+        progress (a warning, so the command line shows it) every PROGRESS_S seconds.
         """
         T = np.asarray(T, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
-        if q_start.ndim == 2:
-            res = [self.track(T, qs) for qs in q_start]
-            return branches.TrackResult(q=np.stack([r.q for r in res]),
-                                        branch=np.stack([r.branch for r in res]),
-                                        ok=np.stack([r.ok for r in res]),
-                                        max_step=np.stack([r.max_step for r in res]))
+        single = q_start.ndim == 1
+        starts = np.atleast_2d(q_start)
         lo, hi = self.limits.lower, self.limits.upper
-        N = len(T)
-        q = np.empty((N, self.n))
-        ok = np.zeros(N, dtype=bool)
-        step = np.zeros(N)
-        prev = np.clip(q_start, lo, hi)
+        N, C = len(T), len(starts)
+        q = np.empty((C, N, self.n))
+        ok = np.zeros((C, N), dtype=bool)
+        step = np.zeros((C, N))
+        prev = np.clip(starts, lo, hi)
+        t0 = last = time.perf_counter()
         for i in range(N):
-            r = dls.solve(self._fk_jac, T[i], lo, hi, prev[None], max_iter=60)
-            if r.converged[0]:
-                new, found = r.q[0], True
-            else:
-                sols = self.ik(T[i], q_ref=prev)
-                found = len(sols) > 0
-                new = sols[0] if found else prev
-            q[i], ok[i] = new, found
+            new = prev.copy()
+            found = np.zeros(C, dtype=bool)
+            if C:
+                r = dls.solve(self._fk_jac, T[i], lo, hi, prev, max_iter=60)
+                new[r.converged] = r.q[r.converged]
+                found |= r.converged
+            for c in np.flatnonzero(~found):
+                sols = self.ik(T[i], q_ref=prev[c])
+                if len(sols):
+                    new[c], found[c] = sols[0], True
+            q[:, i], ok[:, i] = new, found
             if i:
-                step[i] = np.max(np.abs(new - prev))
+                step[:, i] = np.max(np.abs(new - prev), axis=-1)
             prev = new
-        return branches.TrackResult(q=q, branch=np.where(ok, 0, -1), ok=ok, max_step=step)
+            now = time.perf_counter()
+            if now - last >= PROGRESS_S:
+                last = now
+                log.warning("%s: DLS tracking (no closed-form IK), sample %d of %d for %d "
+                            "start configuration(s), %.0f s so far", self.name, i + 1, N, C,
+                            now - t0)
+        res = branches.TrackResult(q=q, branch=np.where(ok, 0, -1), ok=ok, max_step=step)
+        return res.row(0) if single else res
 
 
 def _build_info(source: str | Path, base_link: str | None, tool_link: str | None
@@ -710,7 +781,7 @@ def _build_info(source: str | Path, base_link: str | None, tool_link: str | None
         problem = f"DH extraction failed: {exc}"
     if dh is not None:
         try:
-            check_layout(dh)
+            closed_form.select(dh)
         except ValueError as exc:
             problem = str(exc)
     out = UrdfInfo(path=Path(source), robot_name=info["robot_name"], base_link=info["base_link"],
@@ -725,15 +796,17 @@ def load_robot(source: str | Path, name: str | None = None, *, base_link: str | 
                tool_link: str | None = None, ik_weights: np.ndarray | None = None,
                force_dls: bool = False) -> UrdfArm | UrdfRobot:
     """A robot model from a URDF file: :class:`UrdfArm` (closed-form IK) when the chain has the
-    ortho-parallel spherical-wrist layout, else :class:`UrdfRobot` (DLS IK); ``.ik_method`` says
+    layout of a closed-form solver, else :class:`UrdfRobot` (DLS IK); ``.ik_method`` says
     which. ``force_dls`` takes the DLS path even when the closed form applies."""
     info, raw = _build_info(source, base_link, tool_link)
     limits = JointLimits(lower=raw["lower"], upper=raw["upper"], max_speed=raw["velocity"])
     name = name or info.robot_name
     where = f"{Path(source).name}, {info.base_link} -> {info.tool_link}"
     if info.dh is not None and info.layout_problem is None and not force_dls:
+        solver = closed_form.select(info.dh)
         return UrdfArm(name=name, chain=info.dh, limits=limits,
-                       description=f"URDF {where}; closed-form IK (extracted modified DH)",
+                       description=f"URDF {where}; {solver.name} closed-form IK (extracted "
+                                   "modified DH)",
                        ik_weights=ik_weights, ik_method="closed_form", urdf=info)
     return UrdfRobot(name=name, urdf=info, limits=limits,
                      description=f"URDF {where}; damped least-squares IK",
