@@ -29,6 +29,7 @@ class OutputChoice:
     video: bool | None = None
     plots: bool | None = None
     junit: Path | None = None
+    html: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ class RunRecord:
 
 def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: bool) -> list[Path]:
     """Stage every output of ``rec`` and commit them into ``out_dir``; adds ``plots_s`` and
-    ``video_s`` to ``rec.timings``. Returns the files written."""
+    ``video_s`` and ``html_s`` to ``rec.timings``. Returns the files written."""
     sc, plan, names = rec.scene, rec.plan, rec.joints.names
     with StagedOutput(out_dir) as stage:
         write_joint_table(stage.path("trajectory.csv"), plan.t, plan.q, names)
@@ -63,6 +64,12 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
         write_seam_table(stage.path("seam.csv"), plan.seam_time, plan.seam_p, plan.seam_n,
                          plan.seam_t)
         stage.path("model.xml").write_text(rec.spec.to_xml(), encoding="utf-8")
+        if sc.output.html if choice.html is None else choice.html:
+            from .view import write_pass_html
+
+            t0 = time.perf_counter()
+            write_pass_html(stage.path("pass.html"), rec)
+            rec.timings["html_s"] = time.perf_counter() - t0
         if (sc.output.plots if choice.plots is None else choice.plots) and len(plan.t) >= 3:
             from .render.pass_video import plot_plan_joints
 

@@ -1,4 +1,4 @@
-"""``dualweld run [SCENE] [--out DIR] [--no-video] [--no-plots] [--junit FILE]``."""
+"""``dualweld run [SCENE] [--out DIR] [--no-video] [--no-plots] [--no-html] [--junit FILE]``."""
 from __future__ import annotations
 
 import argparse
@@ -16,6 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.add_argument("--no-plots", action="store_true",
                    help="skip the plots (about 2 s of a run without video; for sweeps and CI)")
+    p.add_argument("--no-html", action="store_true", help="skip pass.html, the 3-D view")
     p.add_argument("--junit", default=None, help="also write the checks as JUnit XML here")
     p.set_defaults(func=run)
 
@@ -35,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     _check_output_paths(Path(args.out), Path(args.junit) if args.junit else None)
     res = pipeline.run(sc, Path(args.out), video=False if args.no_video else None,
                        junit=Path(args.junit) if args.junit else None,
-                       progress=True, plots=False if args.no_plots else None)
+                       progress=True, plots=False if args.no_plots else None,
+                       html=False if args.no_html else None)
     rep = res.report
     m = rep["metrics"]
     if "failure" in rep:

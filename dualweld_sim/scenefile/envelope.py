@@ -25,7 +25,7 @@ SCHEMA: dict[str, set[str]] = {
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
                "min_clearance_mm", "budget_s", "budget_gb"},
     "sim": {"timestep_s"},
-    "output": {"video", "width", "height", "fps", "plots"},
+    "output": {"video", "width", "height", "fps", "plots", "html"},
 }
 DEFAULT_CELL = "zhang2012"
 
@@ -59,13 +59,14 @@ class LimitsSpec:
 @dataclass(frozen=True)
 class OutputSpec:
     """What a run writes besides the report and the tables: the MP4 (and its frame size in
-    pixels and rate in frames/s) and the plots."""
+    pixels and rate in frames/s), the plots and the 3-D view pass.html."""
 
     video: bool
     width: int
     height: int
     fps: int
     plots: bool = True
+    html: bool = True
 
 
 @dataclass(frozen=True)
@@ -180,6 +181,7 @@ def _output(r: SceneReader) -> OutputSpec:
         height=r.integer("output", out, "height", 540, lo=16, hi=4320),
         fps=r.integer("output", out, "fps", 30, lo=1, hi=240),
         plots=r.boolean("output", out, "plots", True),
+        html=r.boolean("output", out, "html", True),
     )
     for key in ("width", "height"):   # H.264 with yuv420p: even sizes (render.video's rule)
         v = getattr(spec, key)
