@@ -121,19 +121,37 @@
 
   // ---------------------------------------------------------------- three.js scene
   const canvas = document.getElementById("dw-canvas");
-  const renderer = new T.WebGLRenderer({canvas, antialias: false, preserveDrawingBuffer: true});
-  renderer.setPixelRatio(1);
+  const renderer = new T.WebGLRenderer({canvas, antialias: false, powerPreference: "high-performance"});
+  // resolution scale while the picture moves: adapted to keep ~30 frames/s on a software
+  // WebGL (SwiftShader fills a few Mpx/s per core); a still picture is drawn at full size
+  let motionScale = 1, stillScale = Math.min(window.devicePixelRatio || 1, 2), moving = false;
+  renderer.setPixelRatio(stillScale);
   const scene = new T.Scene();
-  scene.background = new T.Color(0.80, 0.84, 0.88);
+  scene.background = new T.Color().setRGB(0.72, 0.78, 0.85, T.SRGBColorSpace);
   const camera = new T.PerspectiveCamera(45, 1, 0.01, 100);
   camera.up.set(0, 0, 1);
-  scene.add(new T.HemisphereLight(0xffffff, 0x556070, 1.6));
-  const sun = new T.DirectionalLight(0xffffff, 1.6);
-  sun.position.set(2, -3, 5);
-  scene.add(sun);
-  const headlight = new T.DirectionalLight(0xffffff, 0.8);
-  camera.add(headlight);
   scene.add(camera);
+
+  // Lit per vertex (Gouraud): a key light from above the camera's left and a sky/ground term,
+  // in view space. Per-fragment lighting (three's Phong) cost ~5x the frame time on SwiftShader.
+  const VS = `uniform vec3 color; uniform float highlight; varying vec3 vCol;
+    void main() {
+      vec3 n = normalize(normalMatrix * normal);
+      vec3 key = normalize(vec3(-0.35, 0.55, 0.75));
+      float d = max(dot(n, key), 0.0), back = max(-n.z, 0.0);
+      vec3 up = normalize((viewMatrix * vec4(0.0, 0.0, 1.0, 0.0)).xyz);
+      float sky = 0.5 + 0.5 * dot(n, up);
+      vCol = color * (0.28 + 0.22 * sky + 0.62 * d + 0.12 * back) + vec3(highlight) * vec3(0.45, 0.32, 0.0);
+      gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+    }`;
+  const FS = `uniform float opacity; varying vec3 vCol;
+    void main() { gl_FragColor = vec4(min(vCol, vec3(1.0)), opacity); }`;
+  function litMaterial(rgba, opts) {  // rgba as MuJoCo gives it: display (sRGB) values
+    return new T.ShaderMaterial(Object.assign({vertexShader: VS, fragmentShader: FS,
+      uniforms: {color: {value: new T.Vector3(rgba[0], rgba[1], rgba[2])}, opacity: {value: rgba[3]},
+                 highlight: {value: 0}},
+      transparent: rgba[3] < 1}, opts || {}));
+  }
 
   function srgb(rgba) { return new T.Color().setRGB(rgba[0], rgba[1], rgba[2], T.SRGBColorSpace); }
   function wxyz(q) { return new T.Quaternion(q[1], q[2], q[3], q[0]); }
@@ -178,8 +196,7 @@
   for (const G of M.geoms) {
     const geo = geometry(G);
     if (!geo) continue;
-    const mat = new T.MeshPhongMaterial({color: srgb(G.rgba), shininess: 30,
-      transparent: G.rgba[3] < 1, opacity: G.rgba[3], side: G.type === "plane" ? T.DoubleSide : T.FrontSide});
+    const mat = litMaterial(G.rgba, {side: G.type === "plane" ? T.DoubleSide : T.FrontSide});
     const mesh = new T.Mesh(geo, mat);
     mesh.position.set(G.pos[0], G.pos[1], G.pos[2]);
     mesh.quaternion.copy(wxyz(G.quat));
@@ -187,7 +204,7 @@
     bodyNodes[G.body].add(mesh);
     pickable.push(mesh);
     if (G.type === "plane" && G.body === 0) {
-      const grid = new T.GridHelper(2 * Math.max(M.extent, 1.0) * 1.5, 30, 0x5a6470, 0x7a8490);
+      const grid = new T.GridHelper(2 * Math.max(M.extent, 1.0) * 1.5, 12, 0x4a5460, 0x6a7480);
       grid.rotation.x = Math.PI / 2;
       grid.position.set(G.pos[0], G.pos[1], G.pos[2] + 0.0005);
       scene.add(grid);
@@ -206,20 +223,36 @@
   const failIdx = [], okIdx = [];
   for (let k = 0; k < nseam; k++) (seamFail[k] ? failIdx : okIdx).push(k);
   redSamples = failIdx.length;
-  function pointCloud(idx, rgb, px) {
-    const pos = new Float32Array(3 * idx.length);
+  function lifted(k, out, i) {
+    for (let c = 0; c < 3; c++) out[3*i + c] = seamP[3*k + c] + seamN[3*k + c] * S.lift;
+  }
+  {  // the seam as a line (at most ~800 vertices), cyan, red where a sample fails
+    const step = Math.max(1, Math.ceil(nseam / 800)), idx = [];
+    for (let k = 0; k < nseam; k += step) idx.push(k);
+    if (idx[idx.length - 1] !== nseam - 1) idx.push(nseam - 1);
+    const pos = new Float32Array(3 * idx.length), col = new Float32Array(3 * idx.length);
     idx.forEach((k, i) => {
-      for (let c = 0; c < 3; c++) pos[3*i + c] = seamP[3*k + c] + seamN[3*k + c] * S.lift;
+      lifted(k, pos, i);
+      let bad = false;
+      for (let j = k; j < Math.min(k + step, nseam); j++) bad = bad || seamFail[j] !== 0;
+      col.set(bad ? FAIL_RGB : OK_RGB, 3 * i);
     });
     const g = new T.BufferGeometry();
     g.setAttribute("position", new T.BufferAttribute(pos, 3));
-    const pts = new T.Points(g, new T.PointsMaterial({color: new T.Color().setRGB(rgb[0], rgb[1], rgb[2], T.SRGBColorSpace),
-      size: px, sizeAttenuation: false, depthTest: idx === failIdx ? false : true}));
-    pts.renderOrder = idx === failIdx ? 2 : 1;
-    return pts;
+    g.setAttribute("color", new T.BufferAttribute(col, 3));
+    seamNode.add(new T.Line(g, new T.LineBasicMaterial({vertexColors: true})));
   }
-  if (okIdx.length) seamNode.add(pointCloud(okIdx, OK_RGB, 3));
-  if (failIdx.length) seamNode.add(pointCloud(failIdx, FAIL_RGB, 7));
+  let failPoints = null;
+  if (failIdx.length) {  // every failing sample as a red dot, drawn over the part
+    const pos = new Float32Array(3 * failIdx.length);
+    failIdx.forEach((k, i) => lifted(k, pos, i));
+    const g = new T.BufferGeometry();
+    g.setAttribute("position", new T.BufferAttribute(pos, 3));
+    failPoints = new T.Points(g, new T.PointsMaterial({color: new T.Color().setRGB(...FAIL_RGB, T.SRGBColorSpace),
+      size: 6, sizeAttenuation: false, depthTest: false}));
+    failPoints.renderOrder = 2;
+    seamNode.add(failPoints);
+  }
 
   // bead: a six-sided tube along the seam, drawn up to the samples laid so far
   const RAD = S.bead_radius, SIDES = 6;
@@ -254,12 +287,13 @@
   beadGeo.setAttribute("normal", new T.BufferAttribute(bnrm, 3));
   beadGeo.setIndex(new T.BufferAttribute(bidx, 1));
   beadGeo.setDrawRange(0, 0);
-  const bead = new T.Mesh(beadGeo, new T.MeshPhongMaterial({color: srgb([1.0, 0.55, 0.1]), shininess: 60}));
+  const bead = new T.Mesh(beadGeo, litMaterial([1.0, 0.55, 0.1, 1.0]));
   bead.userData = {label: "bead (the weld laid so far)"};
   seamNode.add(bead);
 
   // the torch tip marker: a small glowing sphere while the arc is on
   const arcGlow = new T.Mesh(new T.SphereGeometry(0.006, 12, 8), new T.MeshBasicMaterial({color: 0xfff2a0}));
+  arcGlow.userData = {label: "arc"};
   scene.add(arcGlow);
 
   // ---------------------------------------------------------------- state at time t
@@ -286,7 +320,7 @@
     });
   }
 
-  let tNow = 0;
+  let tNow = 0, dirty = true;
   function applyTime(t) {
     tNow = Math.min(Math.max(t, 0), duration);
     kinematics(qposAt(tNow));
@@ -305,14 +339,18 @@
     const tip = site("torch_tip");
     arcGlow.visible = !!tip && arcOnAt(i);
     if (tip) arcGlow.position.set(...tip.pos);
-    updateHud(i);
+    updateHud(i, !playing);
+    dirty = true;
   }
 
   // ---------------------------------------------------------------- cameras
   const controls = new T.OrbitControls(camera, canvas);
   controls.enableDamping = false;
   let follow = null;  // a preset that moves with the pass until the user turns the view
-  controls.addEventListener("start", () => { follow = null; markPreset(null); });
+  let orbiting = false;
+  controls.addEventListener("start", () => { follow = null; markPreset(null); orbiting = true; });
+  controls.addEventListener("end", () => { orbiting = false; dirty = true; });
+  controls.addEventListener("change", () => { dirty = true; });
   function place(eye, target, fovy) {
     camera.position.set(...eye); controls.target.set(...target);
     if (fovy) { camera.fov = fovy; camera.updateProjectionMatrix(); }
@@ -352,7 +390,7 @@
     const tip = site("torch_tip"); if (!tip) return;
     const ax = qrot(tip.quat, [0, 0, 1], [0, 0, 0]);  // torch axis (wire direction)
     const side = [-ax[1], ax[0], 0], n = Math.hypot(side[0], side[1]) || 1;
-    const d = 0.32;
+    const d = 0.45;
     place([tip.pos[0] - ax[0]*d*0.6 + side[0]/n*d*0.8, tip.pos[1] - ax[1]*d*0.6 + side[1]/n*d*0.8,
            tip.pos[2] + 0.5*d], tip.pos, 40);
   };
@@ -390,21 +428,30 @@
     return tr;
   });
   function fmt(v) { return Math.abs(v) >= 100 ? v.toFixed(0) : Math.abs(v) >= 1 ? v.toFixed(2) : v.toPrecision(2); }
-  function updateHud(i) {
-    $("dw-time").textContent = tNow.toFixed(2) + " / " + duration.toFixed(2) + " s";
+  const hudText = new Map();
+  function setText(el, text, cls) {  // write only what changed (DOM writes cost frames)
+    const key = text + "|" + (cls === undefined ? "" : cls);
+    if (hudText.get(el) === key) return;
+    hudText.set(el, key); el.textContent = text; if (cls !== undefined) el.className = cls;
+  }
+  let hudLast = -1;
+  function updateHud(i, force) {
+    const now = performance.now();
+    if (!force && playing && now - hudLast < 100) return;  // 10 updates/s while playing
+    hudLast = now;
+    setText($("dw-time"), tNow.toFixed(2) + " / " + duration.toFixed(2) + " s");
     const s = segmentAt(tNow);
-    $("dw-seg").textContent = s ? s.name : "";
+    setText($("dw-seg"), s ? s.name : "");
     const on = arcOnAt(i);
-    $("dw-arc").textContent = on ? "ARC ON" : "arc off";
-    $("dw-arc").className = on ? "arc on" : "arc";
+    setText($("dw-arc"), on ? "ARC ON" : "arc off", on ? "arc on" : "arc");
     if (document.activeElement !== slider) slider.value = String(tNow);
     statusAt(tNow).forEach((st, k) => {
       const tr = rowEls[k];
-      tr.className = st.failing ? "bad" : (st.sampled && !st.evaluated ? "na" : "ok");
-      tr.children[2].textContent = st.sampled ? (st.evaluated ? `${fmt(st.value)} ${st.unit}` +
-        ` (${checks[k].lower_bound ? "≥" : "≤"} ${fmt(st.limit)})` : "—") : "";
-      tr.children[3].textContent = st.passed ? "pass" : "FAIL";
-      tr.children[3].className = st.passed ? "fin ok" : "fin bad";
+      const cls = st.failing ? "bad" : (st.sampled && !st.evaluated ? "na" : "ok");
+      if (tr.className !== cls) tr.className = cls;
+      setText(tr.children[2], st.sampled ? (st.evaluated ? `${fmt(st.value)} ${st.unit}` +
+        ` (${checks[k].lower_bound ? "≥" : "≤"} ${fmt(st.limit)})` : "—") : "");
+      setText(tr.children[3], st.passed ? "pass" : "FAIL", st.passed ? "fin ok" : "fin bad");
     });
   }
   // failing spans to jump to
@@ -453,21 +500,43 @@
     ndc.set(((x - r.left) / r.width) * 2 - 1, -((y - r.top) / r.height) * 2 + 1);
     ray.setFromCamera(ndc, camera);
     const hit = ray.intersectObjects(pickable.concat([bead]), false)[0];
-    if (picked && picked.material.emissive) picked.material.emissive.setRGB(0, 0, 0);
+    if (picked && picked.material.uniforms) picked.material.uniforms.highlight.value = 0;
     picked = hit ? hit.object : null;
-    if (picked && picked.material.emissive) picked.material.emissive.setRGB(0.35, 0.25, 0.0);
+    if (picked && picked.material.uniforms) picked.material.uniforms.highlight.value = 1;  // own material per geom
+    dirty = true;
     const label = picked ? picked.userData.label : "";
     $("dw-picked").textContent = label ? "clicked: " + label : "click a part to name it";
     return label;
   }
 
-  function resize() {
-    const w = canvas.clientWidth, h = canvas.clientHeight;
-    if (canvas.width !== w || canvas.height !== h) {
-      renderer.setSize(w, h, false); camera.aspect = w / Math.max(h, 1); camera.updateProjectionMatrix();
+  let sizeKey = "";
+  function resize(scale) {
+    const w = canvas.clientWidth, h = canvas.clientHeight, key = `${w}x${h}@${scale}`;
+    if (key !== sizeKey) {
+      sizeKey = key; renderer.setPixelRatio(scale); renderer.setSize(w, h, false);
+      camera.aspect = w / Math.max(h, 1); camera.updateProjectionMatrix();
     }
   }
+  let winStart = null, winFrames = 0;
+  function adapt(now) {  // every ~0.5 s of motion: lower or raise the motion resolution
+    if (winStart === null) { winStart = now; winFrames = 0; return; }
+    winFrames++;
+    if (now - winStart < 500) return;
+    const fps = winFrames * 1000 / (now - winStart);
+    if (fps < 27 && motionScale > 0.35) motionScale = Math.max(0.35, motionScale * 0.8);
+    else if (fps > 50 && motionScale < stillScale) motionScale = Math.min(stillScale, motionScale * 1.15);
+    winStart = now; winFrames = 0;
+  }
+  function draw() {
+    resize(moving ? motionScale : stillScale);
+    renderer.render(scene, camera);
+    dirty = false;
+  }
   function loop(now) {
+    loopBody(now);
+    requestAnimationFrame(loop);
+  }
+  function loopBody(now) {
     frames++;
     if (playing) {
       if (last !== null) {
@@ -477,25 +546,26 @@
       }
       last = now;
     }
-    if (follow) presets[follow]();
-    resize();
-    renderer.render(scene, camera);
-    requestAnimationFrame(loop);
+    const wasMoving = moving;
+    moving = playing || orbiting;
+    if (moving) adapt(now); else winStart = null;
+    if (follow && (dirty || moving)) presets[follow]();
+    if (dirty || moving || wasMoving) draw();
   }
 
   applyTime(0);
   setCamera("MP4 view");
-  resize();
-  renderer.render(scene, camera);
+  draw();
   requestAnimationFrame(loop);
 
   /** For tests and the console: the view's state and controls. */
   window.dualweldView = {
     duration, seamCount: nseam, redSampleCount: redSamples, cameras: Object.keys(presets),
     frameCount: () => frames,
-    setTime: t => { pause(); applyTime(t); renderer.render(scene, camera); return tNow; },
+    setTime: t => { pause(); applyTime(t); moving = false; if (follow) presets[follow](); draw(); return tNow; },
     time: () => tNow, play, pause, isPlaying: () => playing, setSpeed: s => { speed = s; },
-    setCamera: n => { const ok = setCamera(n); renderer.render(scene, camera); return ok; },
+    setCamera: n => { const ok = setCamera(n); draw(); return ok; },
+    motionScale: () => motionScale,
     statusAt, failSpans: () => spans.map(s => s.slice()),
     bodyPoses: t => { kinematics(qposAt(t)); const o = []; for (let b = 0; b < nbody; b++) o.push([...bodyPos(b), ...bodyQuat(b)]); applyTime(tNow); return o; },
     pickAt: (x, y) => pick(x, y),
@@ -504,6 +574,13 @@
       return [(v.x + 1) / 2 * canvas.clientWidth, (1 - v.y) / 2 * canvas.clientHeight];
     },
     failingSeamSamples: () => failIdx.slice(),
+    projectBody: name => {  // a body's origin on the canvas (px) at the current time
+      const b = M.bodies.findIndex(B => B.name === name);
+      if (b < 0) return null;
+      const v = new T.Vector3(...bodyPos(b)).project(camera);
+      return [(v.x + 1) / 2 * canvas.clientWidth, (1 - v.y) / 2 * canvas.clientHeight];
+    },
+    drawCalls: () => renderer.info.render.calls,
   };
   document.body.dataset.ready = "1";
 })();
