@@ -182,18 +182,18 @@ def browser_page(failing_run, tmp_path_factory):
 
         page.route("**/*", route)
         page.goto((out / "pass.html").resolve().as_uri())
-        page.wait_for_function("document.body.dataset.ready === '1'", timeout=60_000)
+        page.wait_for_selector("body[data-ready='1']", state="attached", timeout=60_000)
         yield {"page": page, "browser": browser, "blocked": blocked, "requests": requests,
                "errors": errors, "art": art, "out": out}
         browser.close()
 
 
 def _shot(bp, name: str) -> np.ndarray:
-    """The canvas (above the timeline bar) as RGB, saved as an artifact."""
-    png = bp["page"].screenshot(clip={"x": 0, "y": 0, "width": VIEWPORT["width"],
-                                      "height": VIEWPORT["height"] - 44})
+    """The whole page saved as an artifact; returns the canvas part as RGB (canvas pixels)."""
+    png = bp["page"].screenshot()
     (bp["art"] / f"{name}.png").write_bytes(png)
-    return _png(png)
+    x, y, w, h = (int(round(c)) for c in bp["page"].evaluate("window.dualweldView.canvasRect()"))
+    return _png(png)[y:y + h, x:x + w]
 
 
 def test_browser_draws_the_cell_and_the_timeline_moves_it(browser_page):

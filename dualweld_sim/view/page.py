@@ -106,11 +106,11 @@ def render_page(data: dict[str, Any]) -> str:
 <style>{_asset("viewer.css")}</style></head>
 <body>
 <canvas id="dw-canvas"></canvas>
-<div id="dw-hud" class="panel"><div><span id="dw-title"></span> <span id="dw-verdict"></span></div>
+<div id="dw-col"><div id="dw-hud" class="panel"><div><span id="dw-title"></span> <span id="dw-verdict"></span></div>
 <div><span id="dw-time"></span> <span id="dw-seg"></span><span id="dw-arc" class="arc"></span></div>
 <table id="dw-checks"></table><div id="dw-picked">click a part to name it</div></div>
 <div id="dw-side" class="panel"><h4>camera</h4><div id="dw-cams"></div>
-<h4>failing samples (jump)</h4><div id="dw-jumps"></div></div>
+<h4>failing samples (jump)</h4><div id="dw-jumps"></div></div></div>
 <div id="dw-bar"><button id="dw-play">&#9654; play</button>
 <input id="dw-slider" type="range" min="0" value="0">
 <label>speed <select id="dw-speed"><option value="0.25">0.25x</option><option value="0.5">0.5x</option>

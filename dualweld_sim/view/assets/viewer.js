@@ -134,14 +134,14 @@
 
   // Lit per vertex (Gouraud): a key light from above the camera's left and a sky/ground term,
   // in view space. Per-fragment lighting (three's Phong) cost ~5x the frame time on SwiftShader.
-  const VS = `uniform vec3 color; uniform float highlight; varying vec3 vCol;
+  const VS = `uniform vec3 color; uniform float highlight; attribute vec3 rgb; varying vec3 vCol;
     void main() {
       vec3 n = normalize(normalMatrix * normal);
       vec3 key = normalize(vec3(-0.35, 0.55, 0.75));
       float d = max(dot(n, key), 0.0), back = max(-n.z, 0.0);
       vec3 up = normalize((viewMatrix * vec4(0.0, 0.0, 1.0, 0.0)).xyz);
       float sky = 0.5 + 0.5 * dot(n, up);
-      vCol = color * (0.28 + 0.22 * sky + 0.62 * d + 0.12 * back) + vec3(highlight) * vec3(0.45, 0.32, 0.0);
+      vCol = color * rgb * (0.28 + 0.22 * sky + 0.62 * d + 0.12 * back) + vec3(highlight) * vec3(0.45, 0.32, 0.0);
       gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
     }`;
   const FS = `uniform float opacity; varying vec3 vCol;
@@ -192,23 +192,58 @@
     o.matrixAutoUpdate = false;
     bodyNodes.push(o); scene.add(o);
   }
+  // Opaque geoms of a body are merged into one mesh with per-vertex colours (draw calls cost
+  // more than triangles on SwiftShader); each keeps its triangle range, for picking.
   const pickable = [];
+  const byBody = new Map();
   for (const G of M.geoms) {
-    const geo = geometry(G);
-    if (!geo) continue;
-    const mat = litMaterial(G.rgba, {side: G.type === "plane" ? T.DoubleSide : T.FrontSide});
-    const mesh = new T.Mesh(geo, mat);
-    mesh.position.set(G.pos[0], G.pos[1], G.pos[2]);
-    mesh.quaternion.copy(wxyz(G.quat));
-    mesh.userData = {label: G.label, geom: G.id};
-    bodyNodes[G.body].add(mesh);
-    pickable.push(mesh);
+    const geo0 = geometry(G);
+    if (!geo0) continue;
+    let geo = geo0.index ? geo0.toNonIndexed() : geo0.clone();
+    for (const k of Object.keys(geo.attributes)) if (k !== "position" && k !== "normal") geo.deleteAttribute(k);
+    geo.applyMatrix4(new T.Matrix4().compose(new T.Vector3(...G.pos), wxyz(G.quat), new T.Vector3(1, 1, 1)));
+    if (G.type === "plane" || G.rgba[3] < 1) {  // own mesh: two-sided or see-through
+      const n = geo.getAttribute("position").count, rgb = new Float32Array(3 * n).fill(1);
+      geo.setAttribute("rgb", new T.BufferAttribute(rgb, 3));
+      const mesh = new T.Mesh(geo, litMaterial(G.rgba, {side: G.type === "plane" ? T.DoubleSide : T.FrontSide}));
+      mesh.userData = {ranges: [[0, n / 3, G]]};
+      bodyNodes[G.body].add(mesh); pickable.push(mesh);
+    } else {
+      if (!byBody.has(G.body)) byBody.set(G.body, []);
+      byBody.get(G.body).push([geo, G]);
+    }
     if (G.type === "plane" && G.body === 0) {
       const grid = new T.GridHelper(2 * Math.max(M.extent, 1.0) * 1.5, 12, 0x4a5460, 0x6a7480);
       grid.rotation.x = Math.PI / 2;
       grid.position.set(G.pos[0], G.pos[1], G.pos[2] + 0.0005);
       scene.add(grid);
     }
+  }
+  for (const [b, parts] of byBody) {
+    let nv = 0;
+    for (const [g] of parts) nv += g.getAttribute("position").count;
+    const pos = new Float32Array(3 * nv), nrm = new Float32Array(3 * nv), rgb = new Float32Array(3 * nv);
+    const ranges = [];
+    let v = 0;
+    for (const [g, G] of parts) {
+      const n = g.getAttribute("position").count;
+      pos.set(g.getAttribute("position").array, 3 * v); nrm.set(g.getAttribute("normal").array, 3 * v);
+      for (let i = 0; i < n; i++) rgb.set(G.rgba.slice(0, 3), 3 * (v + i));
+      ranges.push([v / 3, (v + n) / 3, G]);
+      v += n;
+    }
+    const geo = new T.BufferGeometry();
+    geo.setAttribute("position", new T.BufferAttribute(pos, 3));
+    geo.setAttribute("normal", new T.BufferAttribute(nrm, 3));
+    geo.setAttribute("rgb", new T.BufferAttribute(rgb, 3));
+    const mesh = new T.Mesh(geo, litMaterial([1, 1, 1, 1]));
+    mesh.userData = {ranges};
+    bodyNodes[b].add(mesh); pickable.push(mesh);
+  }
+  /** The geom a hit triangle belongs to. */
+  function geomOfHit(hit) {
+    for (const r of hit.object.userData.ranges || []) if (hit.faceIndex >= r[0] && hit.faceIndex < r[1]) return r;
+    return null;
   }
 
   // seam samples and bead, in work_frame (moves with the part)
@@ -286,6 +321,7 @@
   beadGeo.setAttribute("position", new T.BufferAttribute(bpos, 3));
   beadGeo.setAttribute("normal", new T.BufferAttribute(bnrm, 3));
   beadGeo.setIndex(new T.BufferAttribute(bidx, 1));
+  beadGeo.setAttribute("rgb", new T.BufferAttribute(new Float32Array(bpos.length).fill(1), 3));
   beadGeo.setDrawRange(0, 0);
   const bead = new T.Mesh(beadGeo, litMaterial([1.0, 0.55, 0.1, 1.0]));
   bead.userData = {label: "bead (the weld laid so far)"};
@@ -396,11 +432,13 @@
   };
   presets["top"] = () => place([ctr[0], ctr[1] - 0.02*ext, ctr[2] + 2.2*ext], ctr, 45);
   for (const r of D.robots) {
-    presets[r.name] = () => {
+    presets[r.name] = () => {  // from outside the cell, far enough to see the whole robot
       const bs = robotBodies(r.name), c = centroid(bs);
+      let reach = 0.3;
+      for (const b of bs) { const p = bodyPos(b); reach = Math.max(reach, Math.hypot(p[0] - c[0], p[1] - c[1], p[2] - c[2])); }
       const away = [c[0] - ctr[0], c[1] - ctr[1]], n = Math.hypot(away[0], away[1]) || 1;
-      const d = 1.6;
-      place([c[0] + away[0]/n*d, c[1] + away[1]/n*d + 0.3, c[2] + 0.6], c, 45);
+      const d = 3.2 * reach + 0.4, ux = away[0] / n, uy = away[1] / n;
+      place([c[0] + (ux * 0.9 - uy * 0.45) * d, c[1] + (uy * 0.9 + ux * 0.45) * d, c[2] + 0.45 * d], c, 45);
     };
   }
   const presetButtons = {};
@@ -495,16 +533,22 @@
     down = null;
   });
   let picked = null;
+  function shade(p, f) {  // brighten (f > 1) or restore (f = 1) the picked geom's triangles
+    const [mesh, r] = p, a = mesh.geometry.getAttribute("rgb"), base = r[2].type === "plane" || r[2].rgba[3] < 1 ? [1, 1, 1] : r[2].rgba;
+    for (let i = 3 * r[0]; i < 3 * r[1]; i++) a.setXYZ(i, Math.min(base[0] * f, 1), Math.min(base[1] * f, 1), Math.min(base[2] * f, 1));
+    a.needsUpdate = true;
+  }
   function pick(x, y) {
     const r = canvas.getBoundingClientRect();
     ndc.set(((x - r.left) / r.width) * 2 - 1, -((y - r.top) / r.height) * 2 + 1);
     ray.setFromCamera(ndc, camera);
     const hit = ray.intersectObjects(pickable.concat([bead]), false)[0];
-    if (picked && picked.material.uniforms) picked.material.uniforms.highlight.value = 0;
-    picked = hit ? hit.object : null;
-    if (picked && picked.material.uniforms) picked.material.uniforms.highlight.value = 1;  // own material per geom
+    if (picked) shade(picked, 1);
+    const range = hit ? geomOfHit(hit) : null;
+    picked = range ? [hit.object, range] : null;
+    if (picked) shade(picked, 1.6);
     dirty = true;
-    const label = picked ? picked.userData.label : "";
+    const label = range ? range[2].label : hit ? hit.object.userData.label || "" : "";
     $("dw-picked").textContent = label ? "clicked: " + label : "click a part to name it";
     return label;
   }
@@ -568,7 +612,10 @@
     motionScale: () => motionScale,
     statusAt, failSpans: () => spans.map(s => s.slice()),
     bodyPoses: t => { kinematics(qposAt(t)); const o = []; for (let b = 0; b < nbody; b++) o.push([...bodyPos(b), ...bodyQuat(b)]); applyTime(tNow); return o; },
-    pickAt: (x, y) => pick(x, y),
+    pickAt: (x, y) => {  // canvas pixels, as projectSeam / projectBody give them
+      const r = canvas.getBoundingClientRect(); return pick(x + r.left, y + r.top);
+    },
+    canvasRect: () => { const r = canvas.getBoundingClientRect(); return [r.left, r.top, r.width, r.height]; },
     projectSeam: k => {  // a seam sample's position on the canvas (px), for tests
       const v = new T.Vector3(seamP[3*k], seamP[3*k+1], seamP[3*k+2]).applyMatrix4(seamNode.matrixWorld).project(camera);
       return [(v.x + 1) / 2 * canvas.clientWidth, (1 - v.y) / 2 * canvas.clientHeight];
@@ -581,6 +628,7 @@
       return [(v.x + 1) / 2 * canvas.clientWidth, (1 - v.y) / 2 * canvas.clientHeight];
     },
     drawCalls: () => renderer.info.render.calls,
+    three: {scene, renderer, camera},
   };
   document.body.dataset.ready = "1";
 })();
