@@ -240,6 +240,44 @@
     mesh.userData = {ranges};
     bodyNodes[b].add(mesh); pickable.push(mesh);
   }
+  // All bodies' opaque meshes drawn in one call: each vertex carries its body's index and the
+  // vertex shader places it with that body's pose (a uniform array). The per-body meshes stay
+  // in the scene, hidden, for picking (the raycaster does not skip hidden objects).
+  const MAX_ONE_DRAW = 60;
+  const merged = pickable.filter(m => m.userData.ranges && m.material.uniforms && !m.material.transparent &&
+                                      m.material.side === T.FrontSide);
+  let oneDraw = null;
+  const bodyMats = [];
+  if (nbody <= MAX_ONE_DRAW && merged.length > 1) {
+    let nv = 0;
+    for (const m of merged) nv += m.geometry.getAttribute("position").count;
+    const pos = new Float32Array(3 * nv), nrm = new Float32Array(3 * nv), rgb = new Float32Array(3 * nv);
+    const bid = new Float32Array(nv);
+    let v = 0;
+    for (const m of merged) {
+      const g = m.geometry, n = g.getAttribute("position").count, b = bodyNodes.indexOf(m.parent);
+      pos.set(g.getAttribute("position").array, 3 * v); nrm.set(g.getAttribute("normal").array, 3 * v);
+      rgb.set(g.getAttribute("rgb").array, 3 * v); bid.fill(b, v, v + n);
+      m.userData.oneDrawStart = v; m.visible = false;
+      v += n;
+    }
+    for (let b = 0; b < nbody; b++) bodyMats.push(new T.Matrix4());
+    const g = new T.BufferGeometry();
+    g.setAttribute("position", new T.BufferAttribute(pos, 3));
+    g.setAttribute("normal", new T.BufferAttribute(nrm, 3));
+    g.setAttribute("rgb", new T.BufferAttribute(rgb, 3));
+    g.setAttribute("bidx", new T.BufferAttribute(bid, 1));
+    const mat = litMaterial([1, 1, 1, 1], {uniforms: {color: {value: new T.Vector3(1, 1, 1)}, opacity: {value: 1},
+      highlight: {value: 0}, bodyMat: {value: bodyMats}},
+      vertexShader: "#define NB " + nbody + "\nuniform mat4 bodyMat[NB]; attribute float bidx;\n" +
+        VS.replace("normalize(normalMatrix * normal)", "normalize(mat3(viewMatrix) * (mat3(bodyMat[int(bidx + 0.5)]) * normal))")
+          .replace("projectionMatrix * modelViewMatrix * vec4(position, 1.0)",
+                   "projectionMatrix * viewMatrix * (bodyMat[int(bidx + 0.5)] * vec4(position, 1.0))")});
+    oneDraw = new T.Mesh(g, mat);
+    oneDraw.frustumCulled = false;
+    scene.add(oneDraw);
+  }
+
   /** The geom a hit triangle belongs to. */
   function geomOfHit(hit) {
     for (const r of hit.object.userData.ranges || []) if (hit.faceIndex >= r[0] && hit.faceIndex < r[1]) return r;
@@ -364,6 +402,7 @@
     for (let b = 0; b < nbody; b++) {
       pv.set(xpos[3*b], xpos[3*b+1], xpos[3*b+2]); qq.copy(wxyz(bodyQuat(b)));
       bodyNodes[b].matrix.compose(pv, qq, one); bodyNodes[b].matrixWorldNeedsUpdate = true;
+      if (oneDraw) bodyMats[b].copy(bodyNodes[b].matrix);
     }
     const wf = site(S.site);
     if (wf) {
@@ -535,8 +574,14 @@
   let picked = null;
   function shade(p, f) {  // brighten (f > 1) or restore (f = 1) the picked geom's triangles
     const [mesh, r] = p, a = mesh.geometry.getAttribute("rgb"), base = r[2].type === "plane" || r[2].rgba[3] < 1 ? [1, 1, 1] : r[2].rgba;
-    for (let i = 3 * r[0]; i < 3 * r[1]; i++) a.setXYZ(i, Math.min(base[0] * f, 1), Math.min(base[1] * f, 1), Math.min(base[2] * f, 1));
+    const c = [Math.min(base[0] * f, 1), Math.min(base[1] * f, 1), Math.min(base[2] * f, 1)];
+    for (let i = 3 * r[0]; i < 3 * r[1]; i++) a.setXYZ(i, ...c);
     a.needsUpdate = true;
+    if (oneDraw && mesh.userData.oneDrawStart !== undefined) {  // the drawn copy
+      const o = oneDraw.geometry.getAttribute("rgb"), s0 = mesh.userData.oneDrawStart;
+      for (let i = 3 * r[0]; i < 3 * r[1]; i++) o.setXYZ(s0 + i, ...c);
+      o.needsUpdate = true;
+    }
   }
   function pick(x, y) {
     const r = canvas.getBoundingClientRect();
