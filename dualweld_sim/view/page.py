@@ -108,7 +108,7 @@ def render_page(data: dict[str, Any]) -> str:
 <canvas id="dw-canvas"></canvas>
 <div id="dw-col"><div id="dw-hud" class="panel"><div><span id="dw-title"></span> <span id="dw-verdict"></span></div>
 <div><span id="dw-time"></span> <span id="dw-seg"></span><span id="dw-arc" class="arc"></span></div>
-<table id="dw-checks"></table><div id="dw-picked">click a part to name it</div></div>
+<table id="dw-checks"><tr class="na"><td></td><td>check (dot: now)</td><td>now / limit</td><td>pass</td></tr></table><div id="dw-picked">click a part to name it</div></div>
 <div id="dw-side" class="panel"><h4>camera</h4><div id="dw-cams"></div>
 <h4>failing samples (jump)</h4><div id="dw-jumps"></div></div></div>
 <div id="dw-bar"><button id="dw-play">&#9654; play</button>

@@ -500,7 +500,7 @@
   const rowEls = checks.map(c => {
     const tr = document.createElement("tr");
     tr.innerHTML = `<td class="dot"></td><td>${c.name}</td><td class="val"></td><td class="fin"></td>`;
-    tr.title = c.detail || "";
+    tr.title = (c.detail || "") + " (now: value at this time; last column: the whole pass)";
     rows.appendChild(tr);
     return tr;
   });
@@ -526,9 +526,9 @@
       const tr = rowEls[k];
       const cls = st.failing ? "bad" : (st.sampled && !st.evaluated ? "na" : "ok");
       if (tr.className !== cls) tr.className = cls;
-      setText(tr.children[2], st.sampled ? (st.evaluated ? `${fmt(st.value)} ${st.unit}` +
-        ` (${checks[k].lower_bound ? "≥" : "≤"} ${fmt(st.limit)})` : "—") : "");
-      setText(tr.children[3], st.passed ? "pass" : "FAIL", st.passed ? "fin ok" : "fin bad");
+      setText(tr.children[2], st.sampled ? (st.evaluated ? `${fmt(st.value)} ${checks[k].lower_bound ? "≥" : "≤"}` +
+        ` ${fmt(st.limit)} ${st.unit}` : "—") : "");
+      setText(tr.children[3], st.passed ? "✓" : "✗ FAIL", st.passed ? "fin ok" : "fin bad");
     });
   }
   // failing spans to jump to
