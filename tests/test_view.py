@@ -325,3 +325,26 @@ def test_browser_plays_fast_enough_and_fetches_nothing(browser_page, tmp_path_fa
     assert bp["blocked"] == [] and all(u.startswith("file://") for u in bp["requests"]), \
         (bp["blocked"], bp["requests"])
     assert bp["errors"] == [], bp["errors"]
+
+
+def test_html_false_and_no_html_skip_the_page(tmp_path, monkeypatch):
+    """``[output] html = false`` reads as OutputSpec.html False; ``--no-html`` reaches
+    pipeline.run as html=False (and its absence as None: as the scene says)."""
+    text = resources.bundled_scene("zhang2012_seam2").read_text(encoding="utf-8")
+    assert scene.load("zhang2012_seam2").output.html is True
+    path = tmp_path / "no_html.toml"
+    path.write_text(re.sub(r"(?m)^\[output\]$", "[output]\nhtml = false", text), encoding="utf-8")
+    assert scene.load(str(path)).output.html is False
+    from dualweld_sim import cli
+
+    seen = []
+
+    def fake_run(sc, out, **kw):
+        seen.append(kw["html"])
+        raise SystemExit(0)
+
+    monkeypatch.setattr(pipeline, "run", fake_run)
+    for args, want in ((["--no-html"], False), ([], None)):
+        with pytest.raises(SystemExit):
+            cli.main(["run", str(path), "--out", str(tmp_path / "o"), *args])
+        assert seen[-1] is want
