@@ -263,15 +263,30 @@ def test_a_copied_scene_names_every_missing_file_at_once(tmp_path):
     assert scene.load(p).parts.meshes
 
 
-def test_the_two_robot_model_is_the_scene_robot_or_the_run_stops():
-    """The cell's MJCF arms are the Table-1 arm: a scene naming another robot must not be
-    simulated as that arm (it was, silently, 2.3 m off); the URDF twin of the arm passes."""
+def test_each_arm_of_the_two_robot_model_is_its_scene_robot_or_the_run_stops(monkeypatch):
+    """Each arm of the cell's model is built from the robot the scene names for it (the cell
+    always simulated the Table-1 arm, 2.3 m off a UR5e's FK); a model whose arm is not its
+    robot stops the run naming the robot and the distance."""
     import dataclasses
 
-    from dualweld_sim.sim.flange_check import ModelMismatch
+    from dualweld_sim.robots.source import RobotSource
+    from dualweld_sim.sim.flange_check import ModelMismatch, flange_error
 
     kind = cells.get("zhang2012")
     sc = scene.load("zhang2012_seam2")
-    kind.build_model(dataclasses.replace(sc, robot_model="zhang2012_arm_urdf"))
-    with pytest.raises(ModelMismatch, match=r"r1 \(ur5e\).*not built from this robot"):
-        kind.build_model(dataclasses.replace(sc, robot_model="ur5e"))
+    task = dataclasses.replace(sc, robot1=RobotSource(name="ur5e"),
+                               robot2=RobotSource(name="zhang2012_arm_urdf"))
+    model = kind.build_model(task).model
+    ur5e, arm = robots.get("ur5e"), robots.get("zhang2012_arm")
+    rng = np.random.default_rng(3)
+    for k, (robot, T) in enumerate(((ur5e, np.eye(4)), (arm, sc.T_R1_R2))):
+        q = rng.uniform(robot.limits.lower, robot.limits.upper, size=(20, 6))
+        joints = [f"r{k + 1}/joint{i}" for i in range(1, 7)]
+        dp, da = flange_error(model, joints, f"r{k + 1}/flange", robot.fk, T, q)
+        assert dp < 1e-9 and da < 1e-6
+    # a robot whose MuJoCo model is another arm's: the run stops
+    monkeypatch.setitem(robots._REGISTRY, "ur5e_wrong_mjcf", lambda: robots.get("ur5e"))
+    monkeypatch.setitem(robots._CELLS, "ur5e_wrong_mjcf", ("zhang2012",))
+    monkeypatch.setitem(robots._MJCF, "ur5e_wrong_mjcf", lambda: robots.mjcf("zhang2012_arm"))
+    with pytest.raises(ModelMismatch, match=r"r2 \(ur5e_wrong_mjcf\).* mm .*not built from"):
+        kind.build_model(dataclasses.replace(sc, robot2=RobotSource(name="ur5e_wrong_mjcf")))

@@ -48,17 +48,61 @@ _REGISTRY["fdv8"] = _fdv8
 _CELLS["fdv8"] = ("my2019_positioner",)
 
 
+def _bundled_mjcf(relpath: str) -> Callable[[], object]:
+    """Factory of the single-arm MuJoCo spec of a bundled model: an MJCF file, or a URDF
+    converted with robots.urdf_mjcf.urdf_to_mjcf."""
+    def make():
+        import mujoco
+
+        path = resources.model_file(relpath)
+        if relpath.endswith(".urdf"):
+            from .urdf_mjcf import urdf_to_mjcf
+            return urdf_to_mjcf(path, name=path.stem)
+        return mujoco.MjSpec.from_file(str(path))
+    return make
+
+
+#: the bundled file (under models/) each robot's own single-arm MuJoCo model comes from
+_MJCF_FILES: dict[str, str] = {
+    "zhang2012_arm": "zhang2012_arm/zhang2012_arm.xml",
+    "zhang2012_arm_urdf": "zhang2012_arm/zhang2012_arm.urdf",
+    "ur5e": "ur5e/ur5e.urdf",
+    "fdv8": "fdv8/fdv8.xml",
+}
+#: each robot's own single-arm MuJoCo model (what a cell simulates for it)
+_MJCF: dict[str, Callable] = {name: _bundled_mjcf(rel) for name, rel in _MJCF_FILES.items()}
+
+
+def model_file_of(name: str) -> str | None:
+    """The bundled file (path under models/) robot ``name``'s MuJoCo model is made from."""
+    return _MJCF_FILES.get(name) if name in _MJCF else None
+
+
 def names(cell: str | None = None) -> list[str]:
     """Names of every registered robot model (those usable in cell kind ``cell``)."""
     return sorted(n for n in _REGISTRY if cell is None or cell in _CELLS.get(n, ()))
 
 
-def register(name: str, factory: Callable[[], Arm], cells: tuple[str, ...] = ("zhang2012",)
-             ) -> None:
+def register(name: str, factory: Callable[[], Arm], cells: tuple[str, ...] = ("zhang2012",),
+             mjcf: Callable | None = None) -> None:
     """Add a robot model under ``name`` for the cell kinds ``cells`` (replaces an existing
-    one)."""
+    one); ``mjcf`` makes its single-arm MuJoCo spec (a cell cannot simulate it without)."""
     _REGISTRY[name] = factory
     _CELLS[name] = tuple(cells)
+    _MJCF_FILES.pop(name, None)
+    if mjcf is not None:
+        _MJCF[name] = mjcf
+    else:
+        _MJCF.pop(name, None)
+
+
+def mjcf(name: str):
+    """A fresh single-arm ``mujoco.MjSpec`` of the registered robot ``name`` (joints
+    ``joint1``.., site ``flange``); InputError if it has none."""
+    if name not in _MJCF:
+        raise InputError(f"robot {name!r} has no MuJoCo model: register it with mjcf=..., or "
+                         "name its URDF file in the scene")
+    return _MJCF[name]()
 
 
 def get(name: str, cell: str | None = None) -> Arm:
@@ -69,4 +113,4 @@ def get(name: str, cell: str | None = None) -> Arm:
     return _REGISTRY[name]()
 
 
-__all__ = ["Arm", "JointLimits", "get", "names", "register"]
+__all__ = ["Arm", "JointLimits", "get", "mjcf", "model_file_of", "names", "register"]

@@ -15,7 +15,9 @@ generated MJCF models (``models/zhang2012_arm/zhang2012_arm.xml``):
   ``servo_hz`` servo with damping ratio ``damping_ratio`` on the effective joint inertia M_ii at
   the home pose (armature included), gravity compensation on every moving body (the
   controller's model feed-forward, counted against the URDF effort limits = actuatorfrcrange);
-* visual geoms in group 2 (no contacts), collision geoms in group 3, a ``home`` keyframe
+* visual geoms in group 2 (no contacts), collision geoms in group 3 (a mesh collides as its
+  convex hull: ROS-Industrial collision meshes are hulls already); links whose collision geoms
+  overlap at the home pose are a contact exclude (they touch by design); a ``home`` keyframe
   (q = 0 clipped into the ranges) and the implicitfast integrator.
 
 Joint ranges, effort limits (``actuatorfrcrange``), damping and friction come from MuJoCo's URDF
@@ -32,6 +34,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InputError
+from .description import prepare_urdf
 from .urdf import parse_chain
 
 #: compiler flags MuJoCo's URDF import needs to keep every link and visual
@@ -83,7 +86,8 @@ def _round_sig(x: float, digits: int = 3) -> float:
 
 
 def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | None = None,
-                 tool_link: str | None = None, servo_hz: float = 10.0,
+                 tool_link: str | None = None, package_path: str | Path | None = None,
+                 servo_hz: float = 10.0,
                  damping_ratio: float = 1.0, armature: Sequence[float] | None = None,
                  canonical_names: bool = True, gravcomp: bool = True) -> mujoco.MjSpec:
     """The MuJoCo spec of a 6-axis URDF arm, ready for the simulation code (see module doc).
@@ -92,9 +96,13 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
     before the servo gains are sized. The returned spec's ``modelname`` is ``name`` (default
     the URDF robot name); :func:`names_of` gives the URDF -> MuJoCo name map.
     """
-    path = Path(path)
-    _chain, info = parse_chain(path, base_link, tool_link)
+    prep = prepare_urdf(path, base_link, tool_link, package_path)
+    path = prep.path
+    _chain, info = parse_chain(path, base_link, prep.tool_link)
     spec = _spec_from_urdf(path)
+    for m in spec.meshes:  # absolute: the spec may be attached to another, saved elsewhere
+        if m.file and not Path(m.file).is_absolute():
+            m.file = str(path.parent / m.file)
     spec.modelname = name or info["robot_name"]
     n = len(info["joint_names"])
 
@@ -120,10 +128,11 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
     if tool is None:
         raise InputError(f"MuJoCo's import of {path.name!r} has no body "
                          f"{info['tool_link']!r} for the tool link")
-    taken = {b.name for b in spec.bodies} - set(bmap)
-    clash = sorted(taken & set(bmap.values()))
-    if clash:
-        raise InputError(f"{path.name!r}: cannot rename the chain bodies, names taken: {clash}")
+    # other links named like the canonical bodies (the ROS-Industrial ``base`` frame link):
+    # renamed urdf_<name>
+    for b in spec.bodies:
+        if b.name in set(bmap.values()) and b.name not in bmap:
+            b.name = f"urdf_{b.name}"
     for u, b in bodies.items():
         b.name = bmap[u]
     for u, j in zip(info["joint_names"], joints):
@@ -175,6 +184,10 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
     dadr = np.array([model.jnt_dofadr[model.joint(jmap[u]).id] for u in info["joint_names"]])
     data.qpos[qadr] = home
     mujoco.mj_forward(model, data)
+    # link pairs whose collision geoms overlap at home touch by design (a wrist fork around
+    # the flange, a base casting around joint 1: MoveIt's "default" collisions): excluded
+    for a, b in sorted(_touching_bodies(model, data)):
+        spec.add_exclude(bodyname1=a, bodyname2=b)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
     w = 2.0 * np.pi * servo_hz
@@ -190,13 +203,30 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
     full_q[qadr] = home
     ctrl = home.copy()
     spec.add_key(name="home", qpos=full_q.tolist(), ctrl=ctrl.tolist())
+    # compiled again: MjSpec.attach checks the keyframe against the last compiled sizes (the
+    # compile above had no actuators yet)
+    spec.compile()
     return spec
 
 
-def names_of(path: str | Path, *, base_link: str | None = None, tool_link: str | None = None
-             ) -> UrdfMjcfNames:
+def _touching_bodies(model: mujoco.MjModel, data: mujoco.MjData) -> set[tuple[str, str]]:
+    """Name pairs of the bodies whose collision geoms penetrate in ``data`` (after
+    mj_forward)."""
+    out = set()
+    for c in data.contact[:data.ncon]:
+        if c.dist < 0:
+            a, b = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g]))
+                    for g in (c.geom1, c.geom2))
+            if a and b and a != b:
+                out.add(tuple(sorted((a, b))))
+    return out
+
+
+def names_of(path: str | Path, *, base_link: str | None = None, tool_link: str | None = None,
+             package_path: str | Path | None = None) -> UrdfMjcfNames:
     """The URDF -> MuJoCo name map ``urdf_to_mjcf`` applies (canonical names)."""
-    _chain, info = parse_chain(Path(path), base_link, tool_link)
+    prep = prepare_urdf(path, base_link, tool_link, package_path, meshes=False)
+    _chain, info = parse_chain(prep.path, base_link, prep.tool_link)
     joints = {u: f"joint{i + 1}" for i, u in enumerate(info["joint_names"])}
     bodies = {info["base_link"]: "base"}
     bodies.update({u: f"link{i + 1}" for i, u in enumerate(info["link_names"])})

@@ -7,7 +7,6 @@ from collections.abc import Mapping
 import mujoco
 import numpy as np
 
-from ... import robots
 from ...checks.evaluate import PassData, seam_errors
 from ...planning.plan import Plan
 from ...scenefile.envelope import Envelope
@@ -37,9 +36,8 @@ class ZhangCell:
         return scene_tables.resolve(read)
 
     def model_files(self, task: ZhangScene) -> list[str]:
-        from .model import ARM_MODEL
-
-        return [ARM_MODEL]
+        # each robot's bundled model file (none for a URDF of the user's)
+        return list(dict.fromkeys(task.robot1.bundled_files() + task.robot2.bundled_files()))
 
     def build_model(self, task: ZhangScene) -> CellModel:
         from .model import BentPipe, ZhangCellSpec, build_spec
@@ -61,16 +59,18 @@ class ZhangCell:
         cell = ZhangCellSpec(T_R1_R2=task.T_R1_R2, T_E1_T1=task.T_E1_T1, T_E2_T2=task.T_E2_T2,
                              T_T2_u=task.T_T2_u, floor_z=task.floor_z,
                              pedestal_height=task.pedestal_height, **extra)
-        spec = build_spec(cell)
+        spec = build_spec(cell, arms=(task.robot1.mjcf(), task.robot2.mjcf()))
         spec.option.timestep = task.timestep
         model = spec.compile()
         _check_arms(model, task)
         return CellModel(spec, model)
 
     def joints(self, task: ZhangScene) -> JointSet:
-        lim = robots.get(task.robot_model).limits
-        return JointSet(JOINT_NAMES, np.tile(lim.lower, 2), np.tile(lim.upper, 2),
-                        np.tile(lim.max_speed, 2), np.tile(task.motion.max_accel, 2),
+        l1, l2 = (a.limits for a in task.arms)
+        return JointSet(JOINT_NAMES, np.concatenate([l1.lower, l2.lower]),
+                        np.concatenate([l1.upper, l2.upper]),
+                        np.concatenate([l1.max_speed, l2.max_speed]),
+                        np.tile(task.motion.max_accel, 2),
                         roles={"r1": "torch robot", "r2": "part robot"})
 
     def plan(self, task: ZhangScene, model: mujoco.MjModel, say: Say) -> Plan:
@@ -78,9 +78,9 @@ class ZhangCell:
         from .planner import plan_pass
         from ...sim.simulate import joint_qpos_index
 
-        arm = robots.get(task.robot_model)
-        return plan_pass(task, arm, clearance=ClearanceProbe(model,
-                                                             joint_qpos_index(model, JOINT_NAMES)))
+        arm1, arm2 = task.arms
+        return plan_pass(task, arm1, clearance=ClearanceProbe(
+            model, joint_qpos_index(model, JOINT_NAMES)), arm2=arm2)
 
     def analyse(self, task: ZhangScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
         return Analysis(sections={"frames": {"T_R1_R2": task.T_R1_R2.tolist(),
@@ -111,14 +111,14 @@ class ZhangCell:
 
 
 def _check_arms(model: mujoco.MjModel, task: ZhangScene) -> None:
-    """Both arms of the model are the scene's robot: flange sites against its FK (R1 = world,
-    R2 at T_R1_R2); ModelMismatch (exit 3) otherwise."""
+    """Each arm of the model is the scene's robot: its flange site against that robot's FK
+    (R1 = world, R2 at T_R1_R2); ModelMismatch (exit 3) otherwise."""
     from ...sim.flange_check import check_flange
 
-    arm = robots.get(task.robot_model)
-    for k, (robot, T_base) in enumerate((("r1", np.eye(4)), ("r2", task.T_R1_R2))):
+    for k, (robot, T_base, src, arm) in enumerate(zip(
+            ROBOTS, (np.eye(4), task.T_R1_R2), (task.robot1, task.robot2), task.arms)):
         check_flange(model, JOINT_NAMES[6 * k:6 * k + 6], f"{robot}/flange", arm.fk, T_base,
-                     arm.limits.lower, arm.limits.upper, f"{robot} ({task.robot_model})")
+                     arm.limits.lower, arm.limits.upper, f"{robot} ({src.label})")
 
 
 KIND = ZhangCell()

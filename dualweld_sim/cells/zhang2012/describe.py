@@ -11,11 +11,9 @@ from .scene import ZhangScene
 def describe(sc: ZhangScene) -> dict:
     """Robots and their IK, tools, frames, workpiece, seam arcs with lengths and sample
     counts, the welding spot."""
-    from ... import robots
     from .planner import seam_model
     from ...seams.base import resample_arclength
 
-    arm = robots.get(sc.robot_model)
     seam = seam_model(sc)
     arcs = []
     for a in sc.weld.arcs:
@@ -36,8 +34,9 @@ def describe(sc: ZhangScene) -> dict:
         seam_info = {"type": "mitre_oval", "mitre": sc.seam_index,
                      "alpha_deg": float(np.rad2deg(sc.seam_alpha))}
     return {
-        "robots": [{"name": f"r{k}", "model": sc.robot_model, "joints": arm.n,
-                    "ik": "closed form, all branches (spherical wrist)"} for k in (1, 2)],
+        "robots": [{"name": name, "role": role, **src.describe(), "joints": src.load().n}
+                   for name, role, src in (("r1", "torch", sc.robot1),
+                                           ("r2", "part", sc.robot2))],
         "tools": {"torch_T_E1_T1": pose(sc.T_E1_T1), "gripper_T_E2_T2": pose(sc.T_E2_T2)},
         "frames": {"T_R1_R2": pose(sc.T_R1_R2), "T_R1_R2_source": sc.T_R1_R2_source,
                    "T_T2_u": pose(sc.T_T2_u)},

@@ -255,14 +255,21 @@ def paper_cell(pipe: BentPipe | None = None) -> ZhangCellSpec:
                          T_T2_u=grip_on_start_extension(pipe), pipe=pipe, floor_z=-1.3)
 
 
-def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None) -> mujoco.MjSpec:
-    """The cell as an editable ``MjSpec`` (compile it, or change it first)."""
-    if arm_mjcf is None:
-        path = resources.model_file(ARM_MODEL)
-    else:
-        path = Path(arm_mjcf)
-        if not path.is_file():
-            raise InputError(f"arm model {path} not found")
+def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None,
+               arms: tuple[mujoco.MjSpec, mujoco.MjSpec] | None = None) -> mujoco.MjSpec:
+    """The cell as an editable ``MjSpec`` (compile it, or change it first).
+
+    ``arms``: r1's and r2's single-arm specs (each robot's own MJCF, e.g.
+    ``RobotSource.mjcf()``); default two copies of ``arm_mjcf`` (default the Table-1 arm). An
+    arm without a ``pedestal`` geom (a converted URDF) gets one below its base frame."""
+    if arms is None:
+        if arm_mjcf is None:
+            path = resources.model_file(ARM_MODEL)
+        else:
+            path = Path(arm_mjcf)
+            if not path.is_file():
+                raise InputError(f"arm model {path} not found")
+        arms = (mujoco.MjSpec.from_file(str(path)), mujoco.MjSpec.from_file(str(path)))
     spec = mujoco.MjSpec()
     spec.modelname = "zhang2012_cell"
     spec.compiler.degree = False
@@ -271,8 +278,8 @@ def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None) -> mujoco.MjSp
     spec.option.gravity = [0.0, 0.0, -9.81]
 
     home = []
-    for prefix, T in (("r1/", np.eye(4)), ("r2/", cell.T_R1_R2)):
-        arm = mujoco.MjSpec.from_file(str(path))
+    for prefix, T, arm in (("r1/", np.eye(4), arms[0]), ("r2/", cell.T_R1_R2, arms[1])):
+        add_pedestal(arm)
         home.append(np.asarray(arm.key("home").qpos, dtype=float))
         frame = spec.worldbody.add_frame(pos=T[:3, 3], quat=_quat(T[:3, :3]))
         spec.attach(arm, prefix=prefix, frame=frame)
@@ -284,8 +291,13 @@ def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None) -> mujoco.MjSp
     _add_pipe(spec, cell)
     _add_world(spec, cell)
 
-    for a, b in (("gripper", "pipe"), ("torch", "r1/link6"), ("gripper", "r2/link6"),
-                 ("world", "r1/base"), ("world", "r2/base")):
+    pairs = [("gripper", "pipe"), ("torch", "r1/link6"), ("gripper", "r2/link6"),
+             ("world", "r1/base"), ("world", "r2/base")]
+    # the tools against the body they are mounted on (a URDF tool link below link6)
+    for tool, prefix in (("torch", "r1/"), ("gripper", "r2/")):
+        if (tool, _flange_body(spec, prefix)) not in pairs:
+            pairs.append((tool, _flange_body(spec, prefix)))
+    for a, b in pairs:
         spec.add_exclude(bodyname1=a, bodyname2=b)
     set_clearance_gap(spec, CLEARANCE_MARGIN)
     add_penetration_sensor(spec)
@@ -323,8 +335,46 @@ def _fit_pedestal(spec: mujoco.MjSpec, prefix: str, T_base: np.ndarray, floor_z:
 
 
 def _flange_face(spec: mujoco.MjSpec, prefix: str) -> float:
-    """z of the physical flange face in DH frame 6 (the arm's ``flange_plate`` geom), m."""
-    return float(spec.geom(f"{prefix}flange_plate").fromto[5])
+    """z of the physical flange face in the flange frame (the arm's ``flange_plate`` geom; 0
+    for an arm without one: a URDF tool link is the flange face, ROS-Industrial's tool0), m."""
+    g = spec.geom(f"{prefix}flange_plate")
+    return 0.0 if g is None else float(g.fromto[5])
+
+
+def _flange_body(spec: mujoco.MjSpec, prefix: str) -> str:
+    """Name of the body carrying the arm's ``flange`` site (link6, or a URDF tool link)."""
+    return spec.site(f"{prefix}flange").parent.name
+
+
+#: pedestal of an arm without one (a converted URDF): radius and the turret's overhang, m
+PEDESTAL_RADIUS = 0.2
+
+
+def pedestal_top(arm: mujoco.MjSpec) -> float:
+    """z (m, base frame) of the top of the arm's pedestal: its ``pedestal`` geom, else the
+    base frame itself (where :func:`add_pedestal` puts one)."""
+    g = arm.geom("pedestal")
+    return 0.0 if g is None else float(g.fromto[5])
+
+
+def add_pedestal(arm: mujoco.MjSpec) -> None:
+    """Give a single-arm spec without a ``pedestal`` geom one under its base body: a cylinder
+    and a floor plate (collision + visual), from 0.5 m below the base frame up to it
+    (``_fit_pedestal`` stretches it to the floor)."""
+    if arm.geom("pedestal") is not None:
+        return
+    base = arm.body("base")
+    r = PEDESTAL_RADIUS
+    arm.add_material(name="pedestal_grey", rgba=[0.3, 0.3, 0.32, 1.0])
+    for suffix, col in (("", True), ("_visual", False)):
+        kw = dict(contype=1, conaffinity=1, group=3) if col else dict(
+            contype=0, conaffinity=0, group=2, material="pedestal_grey")
+        g = base.add_geom(name=f"pedestal{suffix}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                          fromto=[0, 0, -0.5, 0, 0, 0.0], size=[r, 0, 0], **kw)
+        g.density = 0.0
+        g = base.add_geom(name=f"pedestal_plate{suffix}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                          pos=[0, 0, -0.5 + 0.015], size=[1.4 * r, 1.4 * r, 0.015], **kw)
+        g.density = 0.0
 
 
 def _material(spec: mujoco.MjSpec, name: str, rgba, **kw) -> str:
@@ -351,7 +401,7 @@ def _visual(body: mujoco.MjsBody, name: str, material: str, **kw) -> None:
 def _add_torch(spec: mujoco.MjSpec, cell: ZhangCellSpec, face: float) -> None:
     """MIG torch on r1's flange: mount, body, bent neck, nozzle; 3.5 kg (assumed)."""
     flange = spec.site("r1/flange")
-    body = spec.body("r1/link6").add_body(name="torch", pos=flange.pos, quat=flange.quat)
+    body = flange.parent.add_body(name="torch", pos=flange.pos, quat=flange.quat)
     body.gravcomp = 1.0  # payload known to the controller
     T = cell.T_E1_T1
     tip, axis = T[:3, 3], T[:3, 2]
@@ -393,7 +443,7 @@ def _add_gripper(spec: mujoco.MjSpec, cell: ZhangCellSpec, face: float) -> None:
     The palm spans the jaws 5 mm short of the part; when the tool is long enough, it is a plate
     on a stem of the flange's diameter (so a wide palm does not sweep the forearm)."""
     flange = spec.site("r2/flange")
-    body = spec.body("r2/link6").add_body(name="gripper", pos=flange.pos, quat=flange.quat)
+    body = flange.parent.add_body(name="gripper", pos=flange.pos, quat=flange.quat)
     body.gravcomp = 1.0
     grey = _material(spec, "gripper/grey", (0.55, 0.57, 0.60, 1))
     T = cell.T_E2_T2

@@ -26,6 +26,7 @@ from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, Geom
 from ...scenefile.reader import (ANGLE_DEG, POS_MM, SIZE_MM, TOOL_MM, MAX_SIZE_MM, SceneReader,
                                  check_type_keys, pose_mm_deg, show)
 from ...seams.from_scene import GEOMETRY_SEAM_TYPES, MeshPartsSpec, SceneSeam, SeamSpec
+from ...robots.source import RobotSource
 
 CELL = "zhang2012"
 #: [workpiece] types of this cell and the [seam] types each takes
@@ -34,7 +35,10 @@ SEAM_TYPES = ("mitre_oval",) + GEOMETRY_SEAM_TYPES
 #: this cell's own tables and their keys (the envelope's are in scenefile.envelope)
 TABLES: dict[str, set[str]] = {
     "robots": {"model", "calibration", "tool1_mm", "tool2_mm", "T_R1_R2_xyz_mm", "T_R1_R2_rpy_deg",
-               "r1_home_deg", "r2_home_deg", "pedestal_height_mm", "floor_z_mm"},
+               "r1_home_deg", "r2_home_deg", "pedestal_height_mm", "floor_z_mm",
+               "r1_model", "r2_model", "base_link", "tool_link", "package_path",
+               "r1_base_link", "r1_tool_link", "r1_package_path", "r2_base_link",
+               "r2_tool_link", "r2_package_path"},
     "tools": {"torch_xyz_mm", "torch_rpy_deg", "gripper_xyz_mm", "gripper_rpy_deg"},
     "workpiece": {"type", "bend_radius_mm", "diameter_mm", "wall_mm", "mitre_angles_deg",
                   "straight_length_mm", "T2_in_u_xyz_mm", "T2_in_u_rpy_deg",
@@ -86,7 +90,9 @@ class ZhangScene(Envelope):
 
     cell: ClassVar[str] = CELL
 
-    robot_model: str
+    #: where each robot comes from (a registered name or a URDF file): r1 torch, r2 part
+    robot1: RobotSource
+    robot2: RobotSource
     T_R1_R2: np.ndarray
     T_R1_R2_source: str
     T_E1_T1: np.ndarray
@@ -106,6 +112,16 @@ class ZhangScene(Envelope):
     #: table as read, and the seam built from it (pieces welded as weld.arcs = 1..pieces)
     seam_spec: SeamSpec | None = None
     seam: SceneSeam | None = None
+
+    @property
+    def robot_model(self) -> str:
+        """r1's model name (or URDF file name); see robot1 / robot2."""
+        return self.robot1.label
+
+    @property
+    def arms(self) -> tuple:
+        """The kinematic models of r1 and r2 (cached by their sources)."""
+        return self.robot1.load(), self.robot2.load()
 
 
 @dataclass(frozen=True)
@@ -134,11 +150,9 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
     from ... import robots as robot_registry
 
     rb = r.table("robots")
-    model = r.choice("robots", rb, "model", "zhang2012_arm", robot_registry.names(cell=CELL),
-                     "robot model")
-    arm = robot_registry.get(model)
+    sources = _robot_sources(r, rb, robot_registry.names(cell=CELL))
     calibration, T12, src = _base_frame(r, rb)
-    home = {k: _home(r, rb, k, arm, model) for k in ("r1", "r2")}
+    home = {k: _home(r, rb, k, s.load(), s.label) for k, s in zip(("r1", "r2"), sources)}
     tl = r.table("tools")
     T_E1_T1 = pose_mm_deg(r.vector("tools", tl, "torch_xyz_mm", 3, [0, 0, 303], *TOOL_MM),
                           r.vector("tools", tl, "torch_rpy_deg", 3, [0, -45, 0], *ANGLE_DEG))
@@ -151,11 +165,11 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
     T_u_T2 = pose_mm_deg(r.vector("workpiece", wp, "T2_in_u_xyz_mm", 3, None, *POS_MM),
                          r.vector("workpiece", wp, "T2_in_u_rpy_deg", 3, [0, 0, 0], *ANGLE_DEG))
     mitre, alpha, arcs, seam_read = _seam(r, wtype, len(mitres), parts)
-    floor = _floor(r, rb)
+    floor = _floor(r, rb, sources)
     if T12 is not None:
-        _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm")
+        _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm", sources[1])
     fields = dict(
-        env.fields(), robot_model=model, T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
+        env.fields(), robot1=sources[0], robot2=sources[1], T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
         T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
         seam_alpha=float(alpha), weld=_weld(r, arcs),
         **floor,
@@ -169,8 +183,9 @@ def resolve(rd: ZhangRead) -> ZhangScene:
     grip, build the geometry seam."""
     r, f = rd.source, dict(rd.fields)
     if rd.calibration is not None:
-        f["T_R1_R2"], f["T_R1_R2_source"] = _calibrate(r, rd.calibration, f["robot_model"])
-        _check_pedestals(r, f["T_R1_R2"], f["floor_z"], "calibration")
+        f["T_R1_R2"], f["T_R1_R2_source"] = _calibrate(r, rd.calibration, f["robot1"],
+                                                       f["robot2"])
+        _check_pedestals(r, f["T_R1_R2"], f["floor_z"], "calibration", f["robot2"])
     if f["parts"] is not None:
         f["parts"] = resolve_mesh_parts(r, f["parts"])
         if f["parts"].grip_diameter is None:
@@ -180,6 +195,54 @@ def resolve(rd: ZhangRead) -> ZhangScene:
 
 
 # ----------------------------------------------------------------------------- steps of read
+def _robot_sources(r: SceneReader, rb: dict[str, Any], registered: list[str]
+                   ) -> tuple[RobotSource, RobotSource]:
+    """r1's and r2's robot: ``r<k>_model`` or ``model`` (default zhang2012_arm), a registered
+    name or a ``.urdf`` file relative to the scene file, with ``[r<k>_]base_link``,
+    ``[r<k>_]tool_link`` and ``[r<k>_]package_path`` for a file (each robot's own key first)."""
+    out = []
+    for k in ("r1", "r2"):
+        key = f"{k}_model" if f"{k}_model" in rb else "model"
+        v = r.string("robots", rb, key, "zhang2012_arm")
+        opt = {}
+        for name in ("base_link", "tool_link", "package_path"):
+            kk = f"{k}_{name}" if f"{k}_{name}" in rb else name
+            if kk in rb:
+                opt[name] = (kk, r.text_line("robots", rb, kk, ""))
+        if not v.lower().endswith(".urdf"):
+            if opt:
+                kk = next(iter(opt.values()))[0]
+                raise r.fail("robots", f"{kk} applies to a robot given by its URDF file, and "
+                             f"{key} = {show(v)} is a registered robot", kk)
+            out.append(RobotSource(name=r.choice("robots", rb, key, "zhang2012_arm", registered,
+                                                 "robot model")))
+            continue
+        f = r.path.parent / v
+        if not f.is_file():  # a scene copied out of the bundled ones: the bundled robot
+            from ...resources import bundled_data_file
+            f = bundled_data_file(v) or f
+        if not f.is_file():
+            raise r.fail("robots", f"{key}: URDF file {show(v)} not found (looked for "
+                         f"{f.absolute()}; a path relative to the scene file)", key)
+        pkg = None
+        if "package_path" in opt:
+            kk, pv = opt["package_path"]
+            pkg = (r.path.parent / pv).resolve()
+            if not pkg.is_dir():
+                raise r.fail("robots", f"{kk} {show(pv)} is not a folder (looked for {pkg})", kk)
+        src = RobotSource(urdf=f.resolve(), base_link=opt.get("base_link", (0, None))[1],
+                          tool_link=opt.get("tool_link", (0, None))[1], package_path=pkg)
+        try:
+            robot = src.load()
+        except InputError as exc:
+            raise r.fail("robots", f"{key} = {show(v)}: {exc}", key) from None
+        if robot.n != 6:
+            raise r.fail("robots", f"{key} = {show(v)} has {robot.n} joints; the two-robot "
+                         "cell takes 6-axis arms", key)
+        out.append(src)
+    return out[0], out[1]
+
+
 def _base_frame(r: SceneReader, rb: dict[str, Any]
                 ) -> tuple[Calibration | None, np.ndarray | None, str]:
     """R2's base in R1: a calibration to run at resolve, or the pose given in the scene."""
@@ -204,7 +267,8 @@ def _base_frame(r: SceneReader, rb: dict[str, Any]
     return None, T12, "given in the scene"
 
 
-def _floor(r: SceneReader, rb: dict[str, Any]) -> dict[str, float]:
+def _floor(r: SceneReader, rb: dict[str, Any], sources: tuple[RobotSource, RobotSource]
+           ) -> dict[str, float]:
     """``[robots] floor_z_mm`` and ``pedestal_height_mm`` (m): robot 1's base frame is the
     world frame, so the pedestal height is -floor_z; either key gives the other, and when both
     are given they must agree. Robot 1's base must stand high enough for its pedestal."""
@@ -219,7 +283,7 @@ def _floor(r: SceneReader, rb: dict[str, Any]) -> dict[str, float]:
                      f"= {floor_z * 1e3:g}: robot 1's base frame is the world frame, so "
                      "pedestal_height_mm must be -floor_z_mm (or give only one of them)",
                      "pedestal_height_mm")
-    need = _pedestal_min_height()
+    need = _pedestal_min_height(sources[0])
     if need is not None and -floor_z < need:
         key = "floor_z_mm" if has_floor or not has_ped else "pedestal_height_mm"
         raise r.fail("robots", f"{key}: robot 1's base frame is {-floor_z * 1e3:g} mm above the "
@@ -228,18 +292,18 @@ def _floor(r: SceneReader, rb: dict[str, Any]) -> dict[str, float]:
     return {"floor_z": floor_z, "pedestal_height": -floor_z}
 
 
-def _pedestal_min_height() -> float | None:
+def _pedestal_min_height(source: RobotSource) -> float | None:
     """The least height (m) of a base frame above the floor that the arm's pedestal takes (as
-    the cell's model fits it: the turret's underside plus 50 mm); None when the arm's model
-    file is missing (scene check and run report that)."""
-    import mujoco
+    the cell's model fits it: the turret's underside, or the base frame of an arm without a
+    pedestal of its own, plus 50 mm); None when the arm's model file is missing (scene check
+    and run report that)."""
+    from ...resources import MissingResourceError
+    from .model import pedestal_top
 
-    from ...resources import MissingResourceError, model_file
-    from .model import ARM_MODEL
-
+    if source.is_file:  # a URDF arm stands on its base frame (converting it here is slow)
+        return 0.05
     try:
-        spec = mujoco.MjSpec.from_file(str(model_file(ARM_MODEL)))
-        return -float(spec.geom("pedestal").fromto[5]) + 0.05
+        return -pedestal_top(source.mjcf()) + 0.05
     except MissingResourceError:
         return None
 
@@ -248,7 +312,8 @@ def _pedestal_min_height() -> float | None:
 MAX_BASE_TILT = np.deg2rad(5.0)
 
 
-def _check_pedestals(r: SceneReader, T12: np.ndarray, floor_z: float, key: str) -> None:
+def _check_pedestals(r: SceneReader, T12: np.ndarray, floor_z: float, key: str,
+                     robot2: RobotSource) -> None:
     """Robot 2 (``T12``, R2 in R1) must stand upright on a floor pedestal at ``floor_z`` (m):
     its base z axis within 5 deg of vertical and its base frame high enough above the floor."""
     if T12[2, 2] < np.cos(MAX_BASE_TILT):
@@ -256,7 +321,7 @@ def _check_pedestals(r: SceneReader, T12: np.ndarray, floor_z: float, key: str) 
                      f"more than {np.rad2deg(MAX_BASE_TILT):g} deg off vertical: it cannot stand "
                      "on a floor pedestal", "T_R1_R2_rpy_deg" if key != "calibration" and
                      "T_R1_R2_rpy_deg" in r.data.get("robots", {}) else key)
-    need = _pedestal_min_height()
+    need = _pedestal_min_height(robot2)
     height = (T12[2, 3] - floor_z) / T12[2, 2]
     if need is not None and height < need:
         raise r.fail("robots", f"{key}: robot 2's base frame is only {height * 1e3:.1f} mm above "
@@ -361,15 +426,15 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
 
 
 # ----------------------------------------------------------------------------- steps of resolve
-def _calibrate(r: SceneReader, cal: Calibration, model: str) -> tuple[np.ndarray, str]:
+def _calibrate(r: SceneReader, cal: Calibration, robot1: RobotSource, robot2: RobotSource
+               ) -> tuple[np.ndarray, str]:
     """T_R1_R2 from the touch points (the three-point method of Sect. 5.1)."""
-    from ... import robots as robot_registry
     from ...calibration import calibrate_joints, load_touch_points
 
-    arm = robot_registry.get(model)
     try:
         tp = load_touch_points(cal.csv)
-        res, _, _ = calibrate_joints(tp.q_r1, tp.q_r2, cal.tool1, cal.tool2, arm, arm, tp.names)
+        res, _, _ = calibrate_joints(tp.q_r1, tp.q_r2, cal.tool1, cal.tool2, robot1.load(),
+                                     robot2.load(), tp.names)
     except InputError as exc:
         msg = str(exc).removeprefix(f"{cal.csv}: ")
         raise r.fail("robots", f"calibration {cal.csv.name}: {msg}", "calibration") from None

@@ -54,8 +54,10 @@ log = logging.getLogger(__name__)
 
 
 def plan_pass(scene: Scene, arm: Arm,
-              clearance: Callable[[np.ndarray], float] | None = None) -> Plan:
-    """Plan the coordinated pass of ``scene`` for two copies of ``arm`` (r1 torch, r2 part).
+              clearance: Callable[[np.ndarray], float] | None = None,
+              arm2: Arm | None = None) -> Plan:
+    """Plan the coordinated pass of ``scene`` for r1 = ``arm`` (the torch) and r2 = ``arm2``
+    (the part; default a second ``arm``).
 
     ``clearance(q (K, 12)) -> m`` measures the smallest distance between bodies that must not
     touch; with it, IK branches are chosen collision-free first (Zhang & Ouyang's second
@@ -64,9 +66,10 @@ def plan_pass(scene: Scene, arm: Arm,
     combination's moves all clear with r1 lifted, a move may be made with r1 out of the way
     (``r1_retreat_<tag>``, the move, ``r1_return_<tag>``; see ``RETREAT_TURNS_DEG``).
     """
-    ctx = pass_context(scene, arm)
+    arm2 = arm if arm2 is None else arm2
+    ctx = pass_context(scene, arm, arm2)
     notes: list[str] = []
-    r1 = choose_r1_branch(ctx, arm, clearance)
+    r1 = choose_r1_branch(ctx, arm, clearance, arm2)
     if r1 is None:
         return _failed(ctx, r1_failure(ctx, arm), notes)
     if not r1.clear:
@@ -75,12 +78,12 @@ def plan_pass(scene: Scene, arm: Arm,
     home1 = ctx.home1 if ctx.home1 is not None else q1_app[0]
     # r2: per arc, every start configuration whose track is continuous; the combination is
     # chosen as a whole (choose_tracks), every joint-space move probed with the torch lifted
-    options = r2_track_options(ctx, arm, clearance, q1_app[-1])
+    options = r2_track_options(ctx, arm2, clearance, q1_app[-1])
     if len(options) < len(ctx.arcs):
-        failure, partial = r2_failure(ctx, arm, scene.seam_index)
+        failure, partial = r2_failure(ctx, arm2, scene.seam_index)
         return _failed(ctx, failure, notes, q1_app[-1], partial)
     moves = MoveProbe(ctx, arm, clearance, home1, q1_app[0]) if clearance is not None else None
-    choice = choose_tracks(options, arm.weights, ctx.home2,
+    choice = choose_tracks(options, arm2.weights, ctx.home2,
                            moves.move_ok if moves is not None else None,
                            alt_ok=moves.retreat_ok if moves is not None else None)
     if choice.alt:

@@ -31,7 +31,7 @@ class WeldArc:
 class PassContext:
     """What the steps of ``plan_pass`` need of the scene and the arm.
 
-    dt s; vmax (6,) rad/s (the arm's joint speed limit); vm12, am12 (12,) rad/s, rad/s^2 the
+    dt s; vmax (6,) rad/s (the arms' joint speed limits, the larger per joint); vm12, am12 (12,) rad/s, rad/s^2 the
     limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
     (4, 4) the torch tip and r1's flange while welding, T_E1_T1 flange -> tip, T_app
     (n_app, 4, 4) r1's flange from lifted to the weld pose, all in R1; home1, home2 (6,) rad or
@@ -97,19 +97,22 @@ def approach_poses(scene: Scene, T_R1_T1: np.ndarray, dt: float) -> np.ndarray:
     return T_app @ tf.inv(scene.T_E1_T1)  # (n_app, 4, 4) flange poses, pre -> weld
 
 
-def pass_context(scene: Scene, arm: Arm) -> PassContext:
-    """Resolve ``scene`` for two copies of ``arm`` (r1 the torch, r2 the part)."""
+def pass_context(scene: Scene, arm: Arm, arm2: Arm | None = None) -> PassContext:
+    """Resolve ``scene`` for r1 = ``arm`` (the torch) and r2 = ``arm2`` (the part; default
+    another ``arm``). ``vmax`` is the larger of the two robots' speed limits per joint."""
     dt = scene.motion.dt
     w = scene.weld
-    vmax = arm.limits.max_speed
+    arm2 = arm if arm2 is None else arm2
+    vmax = np.maximum(arm.limits.max_speed, arm2.limits.max_speed)
     amax = scene.motion.max_accel
-    vtrans = vmax * scene.motion.transition_speed_fraction
+    frac = scene.motion.transition_speed_fraction
     spot = WeldSpot(position=w.spot, travel_yaw=w.travel_yaw)
     angles = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll)
     arcs = weld_arcs(scene, spot, dt)
     T_R1_T1 = torch_pose(spot, angles)
     return PassContext(
-        dt=dt, vmax=vmax, vm12=np.concatenate([vtrans, vtrans]),
+        dt=dt, vmax=vmax, vm12=np.concatenate([arm.limits.max_speed * frac,
+                                               arm2.limits.max_speed * frac]),
         am12=np.concatenate([amax, amax]), min_clearance=scene.limits.min_clearance,
         spot=spot, angles=angles, lift=w.lift,
         T_R1_T1=T_R1_T1, T_E1_T1=scene.T_E1_T1, T_weld1=T_R1_T1 @ tf.inv(scene.T_E1_T1),

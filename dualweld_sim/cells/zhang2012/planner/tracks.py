@@ -50,12 +50,13 @@ class R1Branch:
     clear: bool
 
 
-def choose_r1_branch(ctx: PassContext, arm: Arm, clearance: Clearance | None
-                     ) -> R1Branch | None:
+def choose_r1_branch(ctx: PassContext, arm: Arm, clearance: Clearance | None,
+                     arm2: Arm | None = None) -> R1Branch | None:
     """r1's usable branch from the weld pose up to lifted that clears r2 at arc 1's start in one
     of r2's configurations there (which one r2 takes is chosen later, against r1's), then the
-    farthest from joint limits; None if no branch is usable."""
-    r2_first = arm.ik(ctx.arcs[0].targets[0])
+    farthest from joint limits; None if no branch is usable. ``arm`` is r1, ``arm2`` r2
+    (default the same arm)."""
+    r2_first = (arm if arm2 is None else arm2).ik(ctx.arcs[0].targets[0])
     q2_guesses = list(r2_first) if len(r2_first) else [np.zeros(6)]
     best = None
     starts = arm.ik(ctx.T_weld1)
