@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -235,22 +233,67 @@ def test_scene_names_each_robot_by_file_or_name(tmp_path):
     assert rb[1]["model"] == "zhang2012_arm_urdf" and rb[1]["ik"].startswith("closed form")
 
 
-def test_scene_with_a_bad_robot_file_exits_2_with_one_line(tmp_path):
+def test_scene_with_a_bad_robot_file_exits_2_with_one_line(tmp_path, capsys):
     """A scene naming a URDF with a NaN: exit 2, one line naming the scene key, the URDF file,
-    line and element."""
+    line and element; a missing URDF file: exit 2 naming it."""
+    from dualweld_sim.cli import main
+
     bad = tmp_path / "bad.urdf"
     bad.write_text(REAL["kuka_kr16_2"].read_text().replace('xyz="0 0 0.675"', 'xyz="0 nan 0.675"'))
     p = _scene_with(tmp_path, "bad.urdf", "zhang2012_arm")
-    r = subprocess.run([sys.executable, "-c", "import sys; from dualweld_sim.cli import main; "
-                        "sys.exit(main(sys.argv[1:]))", "scene", "check", str(p)],
-                       capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert r.returncode == 2, r.stderr
-    err = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    capsys.readouterr()
+    assert main(["scene", "check", str(p)]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1, err
     assert re.search(r"scene\.toml:\d+: \[robots\] r1_model = \"bad\.urdf\": .*bad\.urdf:\d+: "
                      r"joint 'joint_a1' <origin xyz=\"0 nan 0\.675\"> has a NaN", err[0]), err[0]
     p = _scene_with(tmp_path, "no_such.urdf", "zhang2012_arm")
-    r = subprocess.run([sys.executable, "-c", "import sys; from dualweld_sim.cli import main; "
-                        "sys.exit(main(sys.argv[1:]))", "scene", "check", str(p)],
-                       capture_output=True, text=True, cwd=ROOT, timeout=120)
-    assert r.returncode == 2 and "URDF file \"no_such.urdf\" not found" in r.stderr
+    assert main(["scene", "check", str(p)]) == 2
+    assert 'URDF file "no_such.urdf" not found' in capsys.readouterr().err
+
+
+def test_bundled_real_robot_scene_runs_end_to_end(tmp_path):
+    """scenes/zhang2012_kr16_irb2400.toml: the KUKA KR 16-2 welds seam 2 of a bent pipe that
+    the ABB IRB 2400 turns under it, each planned with its own closed-form IK and simulated as
+    its own converted model (flange checked at the start); the report says PASSED with the
+    numbers the checks measured."""
+    import json
+
+    from dualweld_sim import pipeline, scene
+
+    sc = scene.load(ROOT / "scenes/zhang2012_kr16_irb2400.toml")
+    assert [s.load().ik_method for s in (sc.robot1, sc.robot2)] == ["closed_form"] * 2
+    pipeline.run(sc, tmp_path, video=False, plots=False, progress=False)
+    rep = json.loads((tmp_path / "report.json").read_text())
+    m = rep["metrics"]
+    assert rep["passed"], rep["failed_checks"]
+    assert m["max_seam_deviation_mm"] < 0.5 and m["max_downhand_deviation_deg"] < 0.1
+    assert m["min_clearance_mm"] >= 5.0 and m["collisions"] == []
+    assert m["weld_time_s"] == pytest.approx(26.0, abs=0.05)   # two 191.8 mm arcs at 16 mm/s
+
+
+def test_converted_arm_servos_are_sized_with_their_payload():
+    """In the cell, each converted arm's servo gains are sized on the joint inertia it moves
+    there (tool and part included): kp = M_ii (2 pi 10 Hz)^2 at home, kv = 2 M_ii (2 pi 10 Hz),
+    to 3 significant digits; the bare arm's are smaller (no payload)."""
+    import mujoco
+
+    from dualweld_sim import cells, scene
+
+    sc = scene.load(ROOT / "scenes/zhang2012_kr16_irb2400.toml")
+    model = cells.get("zhang2012").build_model(sc).model
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    w = 2 * np.pi * 10.0
+    bare = sc.robot2.mjcf().compile()
+    for robot in ("r1", "r2"):
+        for i in range(1, 7):
+            a = model.actuator(f"{robot}/act{i}").id
+            dof = model.jnt_dofadr[model.joint(f"{robot}/joint{i}").id]
+            assert model.actuator_gainprm[a, 0] == pytest.approx(M[dof, dof] * w * w, rel=5e-3)
+            assert -model.actuator_biasprm[a, 2] == pytest.approx(2 * M[dof, dof] * w, rel=5e-3)
+    r2_act6 = model.actuator("r2/act6").id
+    assert model.actuator_gainprm[r2_act6, 0] > 10 * bare.actuator("act6").gainprm[0]

@@ -199,6 +199,9 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
                           trntype=mujoco.mjtTrn.mjTRN_JOINT,
                           ctrlrange=[float(lo[i]), float(hi[i])],
                           ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    # what the gains were sized for: a cell that adds a payload (a tool, a held part) re-sizes
+    # them on the inertia the arm then moves (see retune_servos)
+    spec.add_numeric(name="servo_tuning", data=[float(servo_hz), float(damping_ratio)])
     full_q = model.qpos0.copy()
     full_q[qadr] = home
     ctrl = home.copy()
@@ -207,6 +210,30 @@ def urdf_to_mjcf(path: str | Path, *, name: str | None = None, base_link: str | 
     # compile above had no actuators yet)
     spec.compile()
     return spec
+
+
+def retune_servos(spec: mujoco.MjSpec, prefix: str, q_home: np.ndarray) -> bool:
+    """Re-size the position servos ``<prefix>act1..6`` of an arm converted by urdf_to_mjcf
+    (its ``<prefix>servo_tuning`` numeric: servo Hz, damping ratio) on the effective joint
+    inertia M_ii of the whole model ``spec`` at qpos ``q_home`` (the arm with the tool and the
+    part it carries). Returns False (nothing changed) for an arm without that numeric."""
+    tuning = spec.numeric(f"{prefix}servo_tuning")
+    if tuning is None:
+        return False
+    hz, zeta = (float(v) for v in tuning.data)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.qpos[:] = q_home
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    w = 2.0 * np.pi * hz
+    for i in range(1, 7):
+        dof = model.jnt_dofadr[model.joint(f"{prefix}joint{i}").id]
+        Mii = float(M[dof, dof])
+        spec.actuator(f"{prefix}act{i}").set_to_position(kp=_round_sig(Mii * w * w),
+                                                           kv=_round_sig(2.0 * zeta * Mii * w))
+    return True
 
 
 def _touching_bodies(model: mujoco.MjModel, data: mujoco.MjData) -> set[tuple[str, str]]:
@@ -234,4 +261,4 @@ def names_of(path: str | Path, *, base_link: str | None = None, tool_link: str |
                          tool_body=bodies.get(info["tool_link"], info["tool_link"]))
 
 
-__all__ = ["UrdfMjcfNames", "names_of", "urdf_to_mjcf"]
+__all__ = ["UrdfMjcfNames", "names_of", "retune_servos", "urdf_to_mjcf"]

@@ -302,6 +302,10 @@ def build_spec(cell: ZhangCellSpec, arm_mjcf: Path | None = None,
     set_clearance_gap(spec, CLEARANCE_MARGIN)
     add_penetration_sensor(spec)
     q_home = np.concatenate(home)
+    from ...robots.urdf_mjcf import retune_servos
+
+    for prefix in ("r1/", "r2/"):  # a converted URDF arm's servos, sized with its payload
+        retune_servos(spec, prefix, q_home)
     spec.add_key(name="home", qpos=q_home, ctrl=q_home)
     return spec
 
