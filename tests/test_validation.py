@@ -269,11 +269,21 @@ def test_a_non_finite_urdf_value_is_refused_naming_file_and_element(tmp_path, ol
     assert old in text
     p = tmp_path / "bad.urdf"
     p.write_text(text.replace(old, new, 1))
-    for load in (parse_chain, urdf_to_mjcf, load_robot):
+    for load in (parse_chain, load_robot):
         with pytest.raises(InputError, match=re.escape(f"URDF 'bad.urdf': {where} has a NaN "
                                                        "or infinite value")):
             with np.errstate(invalid="ignore"):
                 load(p)
+    # the MuJoCo conversion checks the file line by line first (robots/description.py): the
+    # same element, with its line and the offending attribute
+    *head, last = where.split(" <")
+    tag, _, attr = last.rstrip(">").partition(" ")
+    pattern = (r"bad\.urdf:(\d+): " + re.escape(" <".join(head)) + " <" + tag
+               + (f' {attr}="[^"]*"' if attr else ' [^>]*') + "> has a NaN or infinite value")
+    with pytest.raises(InputError, match=pattern) as exc:
+        urdf_to_mjcf(p)
+    line = int(re.search(pattern, str(exc.value)).group(1))
+    assert new.split()[-1].rstrip('"/>') in p.read_text().splitlines()[line - 1]
 
 
 # ----------------------------------------------------------------------------- item 10: threads

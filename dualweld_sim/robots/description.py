@@ -59,11 +59,13 @@ def _where(path: Path, line: int | None) -> str:
 
 
 def _owner(el) -> str:
-    """'joint "j2"' / 'link "l1"' for the nearest joint or link enclosing ``el``."""
-    e = el
+    """"joint 'j2'" / "link 'l1' <inertial>": the nearest joint or link enclosing ``el`` and
+    the elements between them."""
+    e, between = el.getparent(), []
     while e is not None:
         if e.tag in ("joint", "link") and e.get("name") is not None:
-            return f"{e.tag} {e.get('name')!r}"
+            return " ".join([f"{e.tag} {e.get('name')!r}"] + [f"<{t}>" for t in between[::-1]])
+        between.append(e.tag)
         e = e.getparent()
     return "robot"
 
