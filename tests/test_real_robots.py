@@ -117,8 +117,9 @@ def test_mesh_uris_package_file_and_relative(tmp_path):
     # package_path
     lone = tmp_path / "kr16_2.urdf"
     shutil.copy(REAL["kuka_kr16_2"], lone)
-    with pytest.raises(InputError, match=r"kr16_2\.urdf:\d+: link 'base_link' mesh .*package "
-                                         r"'kuka_kr16_support' not found.*package_path"):
+    with pytest.raises(InputError, match=r"kr16_2\.urdf:\d+: link 'base_link' <visual> "
+                                         r"<geometry> mesh .*package 'kuka_kr16_support' not "
+                                         r"found.*package_path"):
         prepare_urdf(lone)
     src = RobotSource(urdf=lone, package_path=pkg)
     model = src.mjcf().compile()
