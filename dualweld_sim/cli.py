@@ -25,6 +25,8 @@ EXIT_INTERNAL = 3
 #: sets ``func`` on its parser, which takes the parsed args and returns the exit code
 _SUBCOMMANDS = (
     "dualweld_sim.calibration.command",
+    "dualweld_sim.program.check_command",
+    "dualweld_sim.program.export_command",
     "dualweld_sim.run_command",
     "dualweld_sim.scene_command",
 )

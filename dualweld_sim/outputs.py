@@ -63,6 +63,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
         write_seam_table(stage.path("seam.csv"), plan.seam_time, plan.seam_p, plan.seam_n,
                          plan.seam_t)
         stage.path("model.xml").write_text(rec.spec.to_xml(), encoding="utf-8")
+        from .program import write_run_outputs  # plan.json and program/ (issue 14)
+
+        write_run_outputs(rec, stage)
         if (sc.output.plots if choice.plots is None else choice.plots) and len(plan.t) >= 3:
             from .render.pass_video import plot_plan_joints
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,11 +19,12 @@ import numpy as np
 
 from . import cells
 from .checks.evaluate import PassData, evaluate
-from .checks.geometry import evaluate_samples, geom_groups, pair_category
 from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
 from .report.summary import build_report
-from .sim.simulate import joint_qpos_index, simulate
+from .sim.pass_run import simulate_pass
+
+__all__ = ["RunResult", "build_cell_model", "pass_data", "run", "simulate_pass"]
 
 log = logging.getLogger(__name__)
 
@@ -51,32 +51,6 @@ def build_cell_model(scene: Any) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
     """The MuJoCo model of the scene's cell: (spec, compiled model)."""
     cm = cells.get(scene.cell).build_model(scene)
     return cm.spec, cm.model
-
-
-def simulate_pass(model: mujoco.MjModel, names: list[str], t: np.ndarray, q: np.ndarray,
-                  timings: dict[str, float], say) -> tuple:
-    """Simulate a planned pass (collisions by clearance category) and measure the geometry of
-    the planned and the simulated joints: (SimResult, q_sim (N, n), geometry planned,
-    geometry simulated). Adds ``sim_s`` and ``geometry_s`` to ``timings``."""
-    groups = geom_groups(model)
-
-    def is_collision(g1: int, g2: int) -> bool:
-        return pair_category(groups[g1], groups[g2]) is not None
-
-    t0 = time.perf_counter()
-    sim = simulate(model, names, t, q, collision_filter=is_collision)
-    timings["sim_s"] = time.perf_counter() - t0
-    say(f"simulated {t[-1]:.1f} s in {timings['sim_s']:.2f} s "
-        f"({sim.steps} steps of {model.opt.timestep * 1e3:.1f} ms)")
-    t0 = time.perf_counter()
-    qidx = joint_qpos_index(model, names)
-    q_sim = sim.qpos[:, qidx]
-    # planned and simulated joints in two threads (MuJoCo's collision calls drop the GIL):
-    # 0.49 -> 0.30 s for seam 2 on 2 cores; each thread has its own MjData
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        geo = tuple(pool.map(lambda qq: evaluate_samples(model, qidx, qq), (q, q_sim)))
-    timings["geometry_s"] = time.perf_counter() - t0
-    return sim, q_sim, geo[0], geo[1]
 
 
 def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, geo_sim

@@ -26,8 +26,12 @@ SCHEMA: dict[str, set[str]] = {
                "min_clearance_mm", "budget_s", "budget_gb"},
     "sim": {"timestep_s"},
     "output": {"video", "width", "height", "fps", "plots"},
+    "export": {"dialects", "tolerance_mm", "tolerance_deg", "write"},
 }
 DEFAULT_CELL = "zhang2012"
+#: the robot-program dialects ``[export] dialects`` may name (program.registry has one package
+#: for each; tests/test_program.py checks that the two lists agree)
+EXPORT_DIALECTS = ("krl", "rapid")
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,18 @@ class OutputSpec:
 
 
 @dataclass(frozen=True)
+class ExportSpec:
+    """The robot programs a run writes (``[export]``): the dialects (None: the cell's own
+    choice, see ``program.cells``), the tolerances the controller's interpolation between the
+    chosen targets must keep to the planned seam (m, rad), and whether ``run`` writes them."""
+
+    dialects: tuple[str, ...] | None = None
+    tolerance: float = 5e-5
+    tolerance_angle: float = float(np.deg2rad(0.1))
+    write: bool = True
+
+
+@dataclass(frozen=True)
 class Envelope:
     """The envelope of one scene file, validated (SI). Every cell kind's scene dataclass
     derives from it, so the pipeline reads these fields the same way in every cell; ``cell``
@@ -83,6 +99,7 @@ class Envelope:
     limits: LimitsSpec
     output: OutputSpec
     timestep: float
+    export: ExportSpec
 
     def fields(self) -> dict:
         """The envelope's values as keyword arguments of a cell's scene dataclass."""
@@ -108,7 +125,8 @@ def read_envelope(r: SceneReader, n_accel: int, accel_default_deg_s2: list[float
                    motion=_motion(r, n_accel, accel_default_deg_s2),
                    limits=_limits(r), output=_output(r),
                    timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
-                                     0.002, lo=1e-5, hi=0.01))
+                                     0.002, lo=1e-5, hi=0.01),
+                   export=_export(r))
     _check_steps(r, env.motion.dt, env.timestep)
     return env
 
@@ -170,6 +188,24 @@ def _limits(r: SceneReader) -> LimitsSpec:
         budget_s=r.number("limits", li, "budget_s", 600.0, lo=1.0, hi=1e6),
         budget_bytes=r.number("limits", li, "budget_gb", 4.0, lo=0.1, hi=1e4) * 1e9,
     )
+
+
+def _export(r: SceneReader) -> ExportSpec:
+    ex = r.table("export", required=False)
+    dialects = None
+    if "dialects" in ex:
+        v = ex["dialects"]
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise r.fail("export", f"dialects must be a list of names, got {v!r}", "dialects")
+        for x in v:
+            r.choice("export", {"dialects": x}, "dialects", None, EXPORT_DIALECTS, "dialect")
+        dialects = tuple(dict.fromkeys(v))
+    return ExportSpec(
+        dialects=dialects,
+        tolerance=r.number("export", ex, "tolerance_mm", 0.05, positive=True, hi=10.0) * 1e-3,
+        tolerance_angle=float(np.deg2rad(r.number("export", ex, "tolerance_deg", 0.1,
+                                                  positive=True, hi=10.0))),
+        write=r.boolean("export", ex, "write", True))
 
 
 def _output(r: SceneReader) -> OutputSpec:
