@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import transforms as tf
 from ..planning.timing import QUINTIC_PEAK_VEL
 from . import cells
 from .reduce import PathSamples, fits_linear, reduce_path
@@ -102,6 +101,10 @@ def build(run: RunData, circular: bool = True) -> ProgramDescription:
         if seg.welding:
             n_weld += len(qs)
             path = _path(kin, qs)
+            if not moves or moves[-1].kind == "joint":
+                # the arc starts with a linear move onto the seam start (ArcLStart): here of
+                # zero length, from where the joint move stopped
+                moves.append(_cart(kin, qs, path, 0, None, v_app, False, seg.name))
             for pc in reduce_path(path, tol, tol_a, circular=circular):
                 moves.append(_cart(kin, qs, path, pc.b, pc.via, v_weld, True, seg.name))
             moves[-1] = _replace_stop(moves[-1], True)
@@ -157,11 +160,12 @@ def pose_mm_quat(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def pose_mm_abc(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(X, Y, Z) mm and KUKA's (A, B, C) deg, R = Rz(A) Ry(B) Rx(C), of a pose (4, 4)."""
+    import warnings
+
     from scipy.spatial.transform import Rotation
 
-    abc = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX", degrees=True)
+    with warnings.catch_warnings():  # at B = +-90 deg scipy sets C = 0: still the same rotation
+        warnings.simplefilter("ignore", UserWarning)
+        abc = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX", degrees=True)
     return T[:3, 3] * 1e3, abc
 
-
-def check_rigid(T: np.ndarray) -> np.ndarray:
-    return tf.checked_rigid("pose", T)
