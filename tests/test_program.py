@@ -293,3 +293,117 @@ def test_rapidchecker_accepts_the_modules(tmp_path):
 def test_kinematics_of_an_unknown_cell_is_refused():
     with pytest.raises(InputError, match="no robot program for cell kind"):
         cells.kinematics("three_robots", {})
+
+
+# -- round trips: plan, export, read back, re-simulate ---------------------------------------
+
+def _planned_run(name: str, out: Path) -> Path:
+    """What ``dualweld run`` writes for a program (trajectory.csv, seam.csv, model.xml,
+    plan.json, program/), from the plan alone (the run's simulation is not needed)."""
+    from dualweld_sim import cells as cell_kinds, scene
+    from dualweld_sim.program.runinfo import load_run, plan_info, write_plan_json
+    from dualweld_sim.report.tables import write_joint_table, write_seam_table
+
+    sc = scene.load(name)
+    kind = cell_kinds.get(sc.cell)
+    cm = kind.build_model(sc)
+    plan = kind.plan(sc, cm.model, lambda m: None)
+    joints = kind.joints(sc)
+    out.mkdir(parents=True)
+    write_joint_table(out / "trajectory.csv", plan.t, plan.q, joints.names)
+    write_seam_table(out / "seam.csv", plan.seam_time, plan.seam_p, plan.seam_n, plan.seam_t)
+    (out / "model.xml").write_text(cm.spec.to_xml(), encoding="utf-8")
+    write_plan_json(out / "plan.json", plan_info(sc, sc.cell, plan, joints))
+    write_programs(load_run(out), lambda n: out / "program" / n)
+    return out
+
+
+@pytest.fixture(scope="module")
+def seam2_run(tmp_path_factory):
+    return _planned_run("zhang2012_seam2", tmp_path_factory.mktemp("p") / "seam2")
+
+
+@pytest.fixture(scope="module")
+def helix_run(tmp_path_factory):
+    return _planned_run("my2019_fdv8_helix", tmp_path_factory.mktemp("p") / "helix")
+
+
+def _assert_targets_met(r) -> None:
+    m = r.metrics
+    assert r.passed, [c for c in r.checks if not c.passed]
+    assert m["max_seam_deviation_mm"] <= 0.05
+    assert m["max_planned_seam_deviation_mm"] <= 0.05
+    assert m["max_downhand_deviation_deg"] <= 0.1
+    assert m["max_torch_angle_deviation_deg"] <= 0.1
+    assert m["collisions"] == []
+    assert 10 * m["weld_targets"] <= m["planned_weld_samples"]
+
+
+def test_seam2_round_trip(seam2_run):
+    from dualweld_sim.program.check import check_program
+    from dualweld_sim.program.runinfo import load_run
+
+    (r,) = check_program(seam2_run / "program")
+    assert r.dialect == "rapid"
+    _assert_targets_met(r)
+    # the export of the finished run writes the same files
+    _, texts = render(load_run(seam2_run))
+    for fname, text in texts["rapid"].items():
+        assert (seam2_run / "program" / "rapid" / fname).read_text() == text
+    # every \ID once in each task, in the same order
+    ids = [re.findall(r"\\ID:=(\d+)", (seam2_run / "program" / "rapid" / f).read_text())
+           for f in ("T_ROB1.mod", "T_ROB2.mod")]
+    assert ids[0] == ids[1] and len(set(ids[0])) == len(ids[0]) > 10
+
+
+def _flip_first_weld_conf(path: Path, pattern: str, flip, src: Path | None = None) -> None:
+    """Give the target of the first weld move (found in ``src``, default ``path``) another
+    branch."""
+    text = path.read_text()
+    target = re.search(pattern, (src or path).read_text()).group(1)
+    decl = re.search(rf"^.*\b{target}\b\s*:?=.*$", text, re.M).group(0)
+    path.write_text(text.replace(decl, flip(decl)))
+
+
+def test_seam2_confdata_of_another_branch_fails(seam2_run, tmp_path):
+    from dualweld_sim.program.check import check_program
+
+    prog = tmp_path / "program"
+    shutil.copytree(seam2_run / "program", prog)
+
+    def flip(decl: str) -> str:   # cfx: the wrist flipped (axis 5 of the other sign)
+        m = re.search(r"\],\[(-?\d+),(-?\d+),(-?\d+),(\d)\],\[", decl)
+        cfx = int(m.group(4)) ^ 1
+        return decl.replace(m.group(0), f"],[{m.group(1)},{m.group(2)},{m.group(3)},{cfx}],[")
+
+    _flip_first_weld_conf(prog / "rapid" / "T_ROB1.mod", r"ArcL (p\d+) ", flip)
+    (r,) = check_program(prog, seam2_run)
+    assert not r.passed
+    failed = {c.name for c in r.checks if not c.passed}
+    assert "joint_speed" in failed or "program_configuration" in failed
+
+
+def test_helix_round_trip_rapid_and_krl(helix_run):
+    from dualweld_sim.program.check import check_program
+
+    results = check_program(helix_run / "program")
+    assert sorted(r.dialect for r in results) == ["krl", "rapid"]
+    for r in results:
+        _assert_targets_met(r)
+
+
+def test_helix_status_of_another_branch_fails(helix_run, tmp_path):
+    from dualweld_sim.program.check import check_program
+
+    prog = tmp_path / "program"
+    shutil.copytree(helix_run / "program" / "krl", prog / "krl")
+
+    def flip(decl: str) -> str:   # S: the wrist flipped
+        m = re.search(r",S (\d+),", decl)
+        return decl.replace(m.group(0), f",S {int(m.group(1)) ^ 4},")
+
+    _flip_first_weld_conf(prog / "krl" / "DUALWELD.dat", r"CIRC XP\d+,(XP\d+)", flip,
+                          prog / "krl" / "DUALWELD.src")
+    (r,) = check_program(prog, helix_run)
+    assert not r.passed
+    assert "program_configuration" in {c.name for c in r.checks if not c.passed}

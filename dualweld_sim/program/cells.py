@@ -142,27 +142,37 @@ class PositionerKinematics:
         return q[..., 6:]
 
     def solve_torch(self, T_rel: np.ndarray, q_axes: np.ndarray, bits, q_prev: np.ndarray):
-        """Robot joints (N, 6) for torch poses T_rel (N, 4, 4) in W, STN1 at q_axes (N, k):
-        damped least squares from the previous sample (the robot stays on its configuration,
-        as a controller does inside a move); (N,) True where it converged on ``bits``."""
+        """Robot joints (N, 6) for torch poses T_rel (N, 4, 4) in W along one move, STN1 at
+        q_axes (N, k): the move's end by damped least squares from the previous joints, then
+        every sample by Newton steps from the joints interpolated between the two (the robot
+        stays on its configuration inside a move, as a controller's does); (N,) True where a
+        sample converged, on ``bits``, without a jump from its neighbour."""
         chain = self.cell.robot.chain
-        lo, hi = self.cell.robot.lower, self.cell.robot.upper
+        lo, hi = self.cell.robot.lower - 1.0, self.cell.robot.upper + 1.0
         T = self.cell.positioner.chain.fk(q_axes) @ T_rel
+        prev = np.asarray(q_prev, dtype=float)
 
         def fk_jac(qq: np.ndarray):
             return chain.fk(qq), chain.jacobian(qq)
 
-        out = np.empty((len(T), 6))
-        ok = np.zeros(len(T), dtype=bool)
-        prev = np.asarray(q_prev, dtype=float)
-        for i in range(len(T)):
-            res = dls.solve(fk_jac, T[i], lo - 1.0, hi + 1.0, prev[None], tol=1e-11)
-            q = res.q[0]
-            ok[i] = bool(res.converged[0])
-            out[i] = q
-            prev = q
-        ok &= np.all(branch_bits(chain, out) == np.asarray(bits), axis=-1)
-        return out, ok
+        end = dls.solve(fk_jac, T[-1], lo, hi, prev[None], tol=1e-11)
+        q_end = end.q[0]
+        f = (np.arange(1, len(T) + 1) / len(T))[:, None]
+        q = prev + f * (q_end - prev)
+        err = np.full(len(T), np.inf)
+        for _ in range(12):
+            F, Jc = fk_jac(q)
+            e = dls.pose_error(F, T)
+            err = np.maximum(np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e[:, 3:], axis=1))
+            if err.max() < 1e-11:
+                break
+            JT = np.swapaxes(Jc, -1, -2)
+            A = JT @ Jc + 1e-12 * np.eye(6)
+            q = q + np.linalg.solve(A, (JT @ e[..., None]))[..., 0]
+        steps = np.abs(np.diff(np.concatenate([prev[None], q]), axis=0)).max(axis=1)
+        ok = (err < 1e-9) & (steps < 0.2) & bool(end.converged[0])
+        ok &= np.all(branch_bits(chain, q) == np.asarray(bits), axis=-1)
+        return q, ok
 
 
 def _two_robot(d: dict) -> TwoRobotKinematics:
