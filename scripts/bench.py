@@ -7,7 +7,8 @@ is also given as a ratio against a baseline measured in the same run, so it hold
 machine. Cases (``--only`` names): ``ik`` (closed-form IK, all solutions, and FK, batches of
 10k poses; peer: roboticstoolbox-python 1.5), ``clik`` (the helix of My et al.; baselines: the
 paper's eq. (13) at 1 kHz and mink), ``seam2`` (the seam-2 run without video and its parts;
-baselines: bare MuJoCo loops), ``render`` (frames/s against a bare ``mujoco.Renderer`` loop, and
+baselines: bare MuJoCo loops), ``program`` (export plus check of the seam-2 robot program,
+against the run's plan + simulate + check), ``render`` (frames/s against a bare ``mujoco.Renderer`` loop, and
 the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams).
 
 The peers are benchmark-only installs, never dependencies of the package:
@@ -464,6 +465,51 @@ def bench_seam2(quick: bool) -> dict:
 # ---------------------------------------------------------------------------------------------
 # Rendering against a bare mujoco.Renderer loop, and the whole MP4
 # ---------------------------------------------------------------------------------------------
+def bench_program(quick: bool) -> dict:
+    """Export plus check of the seam-2 robot program (issue 14), beside the run it checks: the
+    run (without video and plots) once, then ``dualweld export`` (read the run's files, reduce,
+    write RAPID) and ``dualweld program check`` (read back, interpolate, simulate, check),
+    timed together and apart; the ratio is against the run's own plan + simulate + check."""
+    from dualweld_sim import pipeline, scene
+    from dualweld_sim.program.check import check_program
+    from dualweld_sim.program.export import write_programs
+    from dualweld_sim.program.runinfo import load_run
+
+    sc = scene.load()
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as d:
+        run_dir = Path(d) / "out"
+        rr = pipeline.run(sc, run_dir, video=False, plots=False, progress=False)
+        t = rr.timings
+        run_s = t["plan_s"] + t["sim_s"] + t["geometry_s"] + t["check_s"]
+        res: dict = {}
+
+        def export(k=[0]):
+            k[0] += 1
+            write_programs(load_run(run_dir), lambda n: Path(d) / f"exp{k[0]}" / n)
+
+        def check():
+            res["r"] = check_program(run_dir / "program", run_dir)
+
+        def both():
+            export()
+            check()
+
+        repeat = 1 if quick else 3
+        out["program_export"] = timeit(export, repeat=repeat)
+        out["program_check"] = timeit(check, repeat=repeat)
+        tot = timeit(both, repeat=repeat)
+    r = res["r"][0]
+    out["program_export_check"] = tot
+    out["program_export_check_s"] = tot["median_s"]
+    out["program_vs_run"] = tot["median_s"] / run_s
+    out["program_check_passed"] = r.passed
+    out["program_check_parts_s"] = r.timings
+    out["program_weld_targets"] = r.metrics["weld_targets"]
+    out["program_planned_weld_samples"] = r.metrics["planned_weld_samples"]
+    return out
+
+
 def bench_render(quick: bool, frames: int = 90) -> dict:
     from dualweld_sim import pipeline, scene
     from dualweld_sim.render import BeadPath, Frames, Overlay
@@ -631,7 +677,7 @@ def machine() -> dict:
 
 
 CASES = {"ik": lambda q: bench_ik_fk(), "clik": bench_clik, "seam2": bench_seam2,
-         "render": bench_render, "scaling": bench_scaling}
+         "program": bench_program, "render": bench_render, "scaling": bench_scaling}
 
 
 def main() -> int:
@@ -653,7 +699,8 @@ def main() -> int:
         if not args.json:
             print(f"[{name} done in {res['case_wall_s'][name]:.1f} s]", file=sys.stderr)
     for key in ("ik_us_per_pose", "ik_speedup_vs_peer", "fk_us_per_pose", "clik_helix_s",
-                "clik_speedup_vs_mink", "seam2_run_s", "sim_loop_vs_bare", "check_vs_bare",
+                "clik_speedup_vs_mink", "seam2_run_s", "program_export_check_s",
+                "sim_loop_vs_bare", "check_vs_bare",
                 "render_vs_bare", "mp4_seam2_s"):
         res.setdefault(key, None)
     if args.json:

@@ -18,7 +18,6 @@ from types import SimpleNamespace
 
 import mujoco
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..checks.check import Check
 from ..checks.evaluate import PassData, evaluate
@@ -91,7 +90,13 @@ def _project(run: RunData, tl: Timeline) -> tuple[np.ndarray, ...]:
         n = seg.i1 - seg.i0 + 1
         sp, sn, st = (a[k0:k0 + n] for a in (run.seam_p, run.seam_n, run.seam_t))
         x = tl.torch[w[sel], :3, 3]
-        _, j = cKDTree(sp).query(x)
+        # the nearest seam row near where the weld has got to by then (a closed seam starts
+        # and ends on one point): within a tenth of the seam of the time fraction's row
+        expect = np.round(np.linspace(0.0, n - 1.0, len(x))).astype(int)
+        half = max(20, n // 10)
+        band = np.clip(expect[:, None] + np.arange(-half, half + 1), 0, n - 1)
+        d2 = np.sum((sp[band] - x[:, None, :]) ** 2, axis=-1)
+        j = band[np.arange(len(x)), np.argmin(d2, axis=1)]
         best_d = np.full(len(x), np.inf)
         best_f = np.zeros(len(x))
         best_j = j.copy()

@@ -194,7 +194,9 @@ def _axes_ok(path: PathSamples, a: int, b: int, lam: np.ndarray, tol_angle: floa
     if not path.axes.shape[1]:
         return True
     A = path.axes
-    return not np.any(np.abs(A[a + 1:b] - (A[a] + lam[:, None] * (A[b] - A[a]))) > tol_angle)
+    # the work object turns by at most the sum of the axes' errors
+    err = np.sum(np.abs(A[a + 1:b] - (A[a] + lam[:, None] * (A[b] - A[a]))), axis=1)
+    return not np.any(err > tol_angle)
 
 
 def fits_linear(path: PathSamples, a: int, b: int, tol: float, tol_angle: float) -> bool:
