@@ -29,7 +29,8 @@ REPO = HERE.parent
 SCENES = REPO / "scenes"
 SEAM1 = str(SCENES / "zhang2012_seam1.toml")
 SEAM2 = str(SCENES / "zhang2012_seam2.toml")
-OUT_NAMES = ["model.xml", "report.json", "report.md", "seam.csv", "sim.csv", "trajectory.csv"]
+OUT_NAMES = ["model.xml", "plan.json", "program/rapid/T_ROB1.mod", "program/rapid/T_ROB2.mod",
+             "report.json", "report.md", "seam.csv", "sim.csv", "trajectory.csv"]
 
 
 def _env(**extra: str) -> dict[str, str]:
