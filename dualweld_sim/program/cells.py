@@ -76,11 +76,16 @@ class TwoRobotKinematics:
         flange poses (N, 4, 4), continuous from q_prev (6,) (the nearest 2 pi twins, unwrapped
         along the move); and (N,) True where that branch reaches the pose."""
         q, reach = self.arm.ik_branches(T_flange, float(q_prev[3]))   # (N, 8, 6), (N, 8)
-        b = branch_bits(self.chain, q)                                 # (N, 8, 3)
-        match = np.all(b == np.asarray(bits), axis=-1) & reach
-        ok = np.any(match, axis=-1)
-        k = np.argmax(match, axis=-1)
-        sel = q[np.arange(len(q)), k]
+        # the closed form's branch index is one sign choice each of shoulder, elbow and wrist:
+        # the branch with the named bits at the move's end is that branch along the move
+        # (its bits are checked at the end and at every 25th sample)
+        probe = np.unique(np.concatenate([np.arange(0, len(q), 25), [len(q) - 1]]))
+        b = branch_bits(self.chain, q[probe])                          # (P, 8, 3)
+        match = np.all(b == np.asarray(bits), axis=-1) & reach[probe]
+        k = int(np.argmax(match[-1]))
+        ok = reach[:, k].copy()
+        ok[probe] &= match[:, k]
+        sel = q[:, k].copy()
         # a sample that the branch does not reach holds the previous sample's joints
         for i in np.flatnonzero(~ok):
             sel[i] = sel[i - 1] if i else q_prev
