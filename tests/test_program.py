@@ -407,3 +407,13 @@ def test_helix_status_of_another_branch_fails(helix_run, tmp_path):
     (r,) = check_program(prog, helix_run)
     assert not r.passed
     assert "program_configuration" in {c.name for c in r.checks if not c.passed}
+
+
+def test_the_cli_refuses_a_malformed_program_with_exit_2(tmp_path, capsys):
+    from dualweld_sim.cli import main
+
+    d = _copy_golden("two_robot", "rapid", tmp_path / "program")
+    line = _edit(d / "T_ROB2.mod", " \\ID:=40", "")
+    assert main(["program", "check", str(tmp_path / "program")]) == 2
+    err = capsys.readouterr().err
+    assert f"T_ROB2.mod:{line}:" in err and "has no \\ID" in err

@@ -206,9 +206,13 @@ def check_program(program_dir: Path, run_dir: Path | None = None, say=lambda m: 
     program_dir = Path(program_dir)
     run_dir = Path(run_dir) if run_dir is not None else program_dir.parent
     found = find_programs(program_dir)
+    progs = []
+    for d, f in found:   # a malformed program is refused before anything else is loaded
+        t0 = time.perf_counter()
+        progs.append((d, f, registry.get(d).read(f), time.perf_counter() - t0))
     run = load_run(run_dir)
     xml = run_dir / "model.xml"
     if not xml.is_file():
         raise InputError(f"{xml}: missing")
     model = mujoco.MjModel.from_xml_path(str(xml))
-    return [check_one(run, model, d, f, say) for d, f in found]
+    return [check_one(run, model, d, f, prog, say, read_s) for d, f, prog, read_s in progs]
