@@ -417,3 +417,20 @@ def test_the_cli_refuses_a_malformed_program_with_exit_2(tmp_path, capsys):
     assert main(["program", "check", str(tmp_path / "program")]) == 2
     err = capsys.readouterr().err
     assert f"T_ROB2.mod:{line}:" in err and "has no \\ID" in err
+
+
+def test_the_export_table_is_read_and_checked(tmp_path):
+    from dualweld_sim import resources, scene
+
+    text = (resources.scenes_dir() / "zhang2012_seam2.toml").read_text()
+    good = tmp_path / "good.toml"
+    good.write_text(text + '\n[export]\ndialects = ["rapid"]\ntolerance_mm = 0.02\n'
+                    'tolerance_deg = 0.05\n')
+    ex = scene.load(str(good)).export
+    assert ex.dialects == ("rapid",)
+    assert ex.tolerance == pytest.approx(2e-5) and ex.tolerance_angle == pytest.approx(
+        np.deg2rad(0.05))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text + '\n[export]\ndialects = ["rapd"]\n')
+    with pytest.raises(InputError, match=r"bad\.toml:\d+: \[export\] .*rapd.*rapid"):
+        scene.load(str(bad))
