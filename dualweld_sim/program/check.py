@@ -126,15 +126,12 @@ def _weld_targets(prog: ReadProgram) -> int:
 
 
 def check_one(run: RunData, model: mujoco.MjModel, dialect: str, folder: Path,
-              say=lambda m: None) -> DialectCheck:
-    """Read, run, simulate and check one dialect's program."""
+              prog: ReadProgram, say=lambda m: None, read_s: float = 0.0) -> DialectCheck:
+    """Run, simulate and check one dialect's program, read back from ``folder``."""
     from ..sim.pass_run import simulate_pass
 
-    timings: dict[str, float] = {}
+    timings: dict[str, float] = {"read_s": read_s}
     info = run.info
-    t0 = time.perf_counter()
-    prog = registry.get(dialect).read(folder)
-    timings["read_s"] = time.perf_counter() - t0
     kin = cells.kinematics(run.cell, info["kinematics"])
     J = info["joints"]
     t0 = time.perf_counter()
