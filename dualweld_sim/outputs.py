@@ -70,6 +70,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
             t0 = time.perf_counter()
             write_pass_html(stage.path("pass.html"), rec)
             rec.timings["html_s"] = time.perf_counter() - t0
+        from .program import write_run_outputs  # plan.json and program/ (issue 14)
+
+        write_run_outputs(rec, stage)
         if (sc.output.plots if choice.plots is None else choice.plots) and len(plan.t) >= 3:
             from .render.pass_video import plot_plan_joints
 
