@@ -6,7 +6,8 @@ import pytest
 
 from dualweld_sim import robots, scene
 from dualweld_sim import transforms as tf
-from dualweld_sim.planning.timing import quintic_duration, quintic_move, weld_profile
+from dualweld_sim.planning.timing import (line_move, line_profile, quintic_duration,
+                                          quintic_move, round_up, weld_profile)
 from dualweld_sim.cells.zhang2012.planner import plan_pass
 from dualweld_sim.seams import MitreOvalSeam, resample_arclength
 
@@ -72,6 +73,53 @@ def test_quintic_duration_respects_limits():
     assert np.max(np.abs(v).max(0) / vmax) > 0.99 or np.max(np.abs(acc).max(0) / amax) > 0.98
 
 
+def test_line_move_is_the_straight_line_within_speed_accel_and_jerk():
+    """The air move stays on the joint-space line (the probed path), starts and stops at rest
+    with continuous acceleration, and keeps every joint within its speed, acceleration and
+    jerk limit (finite differences); one joint reaches its limit."""
+    dt = 0.01
+    q0, q1 = np.array([0.3, -0.2, 1.0, 0.0]), np.array([1.5, 0.4, -0.5, 2.0])
+    vmax, amax = np.array([1.0, 2.0, 1.5, 3.0]), np.array([2.0, 3.0, 2.0, 5.0])
+    jmax = 20.0 * amax
+    q = line_move(q0, q1, vmax, amax, jmax, dt)
+    assert np.array_equal(q[0], q0) and np.array_equal(q[-1], q1)
+    s = (q - q0) @ (q1 - q0) / np.dot(q1 - q0, q1 - q0)
+    assert np.abs(q - (q0 + s[:, None] * (q1 - q0))).max() < 1e-12   # on the line
+    assert np.all(np.diff(s) >= -1e-15)                                # never backwards
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    j = np.diff(a, axis=0) / dt
+    assert np.all(np.abs(v).max(0) <= vmax * (1 + 1e-9))
+    assert np.all(np.abs(a).max(0) <= amax * (1 + 1e-6))
+    assert np.all(np.abs(j).max(0) <= jmax * (1 + 1e-6))
+    assert np.max(np.abs(v).max(0) / vmax) > 0.99
+    prof = line_profile(q1 - q0, vmax, amax, jmax, dt)
+    assert prof.sd[0] == prof.sd[-1] == prof.sdd[0] == prof.sdd[-1] == 0.0
+    smax = np.min(jmax / np.abs(q1 - q0))
+    assert np.abs(np.diff(prof.sdd)).max() <= smax * dt * (1 + 1e-9)  # no acceleration jump
+    assert line_move(q0, q0, vmax, amax, jmax, dt) is None
+
+
+def test_line_move_duration_is_the_jerk_limited_optimum():
+    """A long move that reaches its speed: T = d/v + v/a + a/j (unwinding a joint by 360 deg
+    at 90 deg/s, 400 deg/s^2, 8000 deg/s^3: 4 + 0.225 + 0.05 = 4.275 s, 4.28 s on the 10 ms
+    grid), against the quintic's 1.875 d / v = 7.5 s."""
+    r = np.deg2rad
+    d = np.zeros(6)
+    d[5] = r(360.0)
+    vmax, amax = np.full(6, r(90.0)), np.full(6, r(400.0))
+    prof = line_profile(d, vmax, amax, 20.0 * amax, 0.01)
+    assert prof.duration == pytest.approx(4.28, abs=1e-9)
+    assert quintic_duration(d, vmax, amax) == pytest.approx(7.5)
+    # a short move (30 deg): 1/3 s at speed, 0.225 s of acceleration, 0.05 s of jerk ramps,
+    # 0.6083 s, 0.61 s on the grid; the quintic max(1.875 d / v, sqrt(5.77 d / a)) = 0.658 s,
+    # 0.66 s. Below ~5.3 a / (j/a)^2 rad (5 deg here) the quintic, with no jerk limit, is faster
+    short = np.full(6, r(30.0))
+    T = line_profile(short, vmax, amax, 20.0 * amax, 0.01).duration
+    assert T == pytest.approx(0.61, abs=1e-9)
+    assert round_up(quintic_duration(short, vmax, amax), 0.01) == pytest.approx(0.66)
+
+
 @pytest.fixture(scope="module")
 def seam2():
     sc = scene.load()
@@ -105,8 +153,11 @@ def test_seam2_plan_is_smooth_within_limits_and_at_rest(seam2):
     vmax = np.tile(arm.limits.max_speed, 2)
     assert np.abs(qd).max(0).max() > 0
     assert np.all(np.abs(qd).max(0) <= vmax)
-    # one-sided differences of a quintic start: ~ 10 (dt/T)^3 dq / dt, far below 1e-4 rad/s
-    assert np.abs(qd[0]).max() < 1e-4 and np.abs(qd[-1]).max() < 1e-4
+    # at rest at both ends: the first step of a quintic is ~ 10 (dt/T)^3 dq, that of a
+    # jerk-limited air move from rest at most jmax dt^3 / 6 (s = j t^3 / 6)
+    jstep = np.tile(sc.motion.max_jerk, 2) * dt ** 2 / 6.0
+    assert np.all(np.abs(qd[0]) <= np.maximum(jstep * (1 + 1e-6), 1e-4))
+    assert np.all(np.abs(qd[-1]) <= np.maximum(jstep * (1 + 1e-6), 1e-4))
     assert np.all(np.abs(qdd).max(0) <= np.tile(sc.motion.max_accel, 2) * 1.01)
     # no branch jump or wrap: every step is small
     assert np.abs(np.diff(plan.q, axis=0)).max() < np.deg2rad(1.0)

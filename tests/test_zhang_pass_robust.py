@@ -59,7 +59,10 @@ def test_seam2_return_moves_keep_the_clearance_at_every_sample(seam2):
     dq = plan.q[s.i1, 6:] - plan.q[s.i0, 6:]
     assert np.rad2deg(np.abs(dq[:5])).max() < 1e-6
     assert abs(np.rad2deg(dq[5])) == pytest.approx(360.0, abs=1e-6)
-    assert plan.t[-1] == pytest.approx(60.74, abs=0.005)
+    # the unwinding, jerk-limited at 100 deg/s, 400 deg/s^2, 8000 deg/s^3: 3.6 + 0.25 + 0.05 =
+    # 3.9 s; the quintic's 1.875 * 3.6 = 6.75 s made the pass 60.74 s
+    assert s.t1 - s.t0 == pytest.approx(3.90, abs=0.005)
+    assert plan.t[-1] == pytest.approx(57.89, abs=0.005)
     assert not [n for n in plan.notes if "joint-space" in n]
     # r1's branch clears r2 at arc 1's start in one of r2's configurations there: no note
     # (it used to be probed against r2's first IK solution only and always noted a miss)
@@ -88,7 +91,8 @@ def test_seam2_at_other_weld_speeds_takes_the_same_branches(seam2, factor):
     v = np.abs(np.diff(plan.q, axis=0)) / dt / np.tile(arm.limits.max_speed, 2)
     a = np.abs(np.diff(plan.q, 2, axis=0)) / dt ** 2 / np.tile(sc.motion.max_accel, 2)
     assert v.max() == pytest.approx(0.5, abs=1e-5)     # transitions at half of Table 1's speeds
-    assert a.max() < 0.15
+    # the jerk-limited unwinding uses its whole acceleration (the quintic used 0.15 of it)
+    assert 0.99 < a.max() <= 1.0
     w = plan.weld_index >= 0
     v_weld = v[w[1:] & w[:-1]].max()                    # welding: 0.1255 at 16 mm/s
     assert v_weld == pytest.approx(0.1255 * factor, rel=0.02)
@@ -229,17 +233,25 @@ def test_a_nudged_seam3_placement_returns_home_with_r1_turned_away():
         dq = np.rad2deg(plan.q[s.i1] - plan.q[s.i0])
         assert dq[0] == pytest.approx(turn, abs=1e-9)       # r1's base joint only
         assert np.abs(dq[1:]).max() < 1e-9                   # r2 holds still
-        assert s.t1 - s.t0 == pytest.approx(1.25, abs=1e-9)
+        # jerk-limited at 45 deg/s, 180 deg/s^2, 3600 deg/s^3: 30/45 + 0.25 + 0.05 = 0.967 s,
+        # 0.97 s on the grid (the quintic took 1.875 * 30 / 45 = 1.25 s)
+        assert s.t1 - s.t0 == pytest.approx(0.97, abs=1e-9)
         q = plan.q[s.i0:s.i1 + 1]
         v = np.diff(q, axis=0) / dt
         a = np.diff(q, 2, axis=0) / dt ** 2
-        assert np.abs(v[[0, -1]]).max() < 3e-4               # at rest at both ends (rad/s)
-        # one sample in, as any quintic: 0.156 rad/s^2 against a peak of 1.93
-        assert np.abs(a[[0, -1]]).max() < 0.1 * np.abs(a).max()
+        j1 = sc.motion.max_jerk[0]
+        # at rest at both ends: s = j t^3 / 6 from rest, so the first step reads at most
+        # j dt^2 / 6 (1.05e-3 rad/s) and the first second difference j dt (0.63 rad/s^2)
+        assert np.abs(v[[0, -1]]).max() <= j1 * dt ** 2 / 6 * (1 + 1e-6)
+        assert np.abs(a[[0, -1]]).max() <= j1 * dt * (1 + 1e-6)
     s = _seg(plan, "return_home")
     dq = np.rad2deg(plan.q[s.i1] - plan.q[s.i0])
     assert np.abs(dq[:6]).max() < 1e-9 and abs(dq[9]) == pytest.approx(360.0, abs=1e-6)
-    assert plan.t[-1] == pytest.approx(68.77, abs=0.005)
+    # r2's theta4 turn jerk-limited: 360/55 + 0.25 + 0.05 = 6.85 s (quintic 12.27 s), r1's
+    # turns 0.97 s each (1.25 s): 68.77 s with quintics
+    assert s.t1 - s.t0 == pytest.approx(6.85, abs=0.005)
+    assert plan.t[-1] == pytest.approx(62.78, abs=0.005)
     v = np.abs(np.diff(plan.q, axis=0)) / dt / np.tile(arm.limits.max_speed, 2)
     a = np.abs(np.diff(plan.q, 2, axis=0)) / dt ** 2 / np.tile(sc.motion.max_accel, 2)
-    assert v.max() == pytest.approx(0.5, abs=1e-4) and a.max() < 0.65
+    # 6.845 s stretched to 6.85 s on the grid: the turn peaks 0.07 % below half speed
+    assert v.max() == pytest.approx(0.5, abs=1e-3) and v.max() <= 0.5 and a.max() <= 1.0

@@ -3,12 +3,19 @@
 Every profile is C2 (position, velocity and acceleration continuous) and starts and ends at rest,
 so joining segments at rest never makes a velocity or acceleration jump (the flaw of Zhang &
 Ouyang's Figs. 16-17). Times in s, lengths in m, angles in rad.
+
+Air moves (joint-space moves between welds) are straight lines in joint space,
+``q(t) = q0 + s(t) (q1 - q0)``, timed by a time-optimal jerk-limited profile of the path
+parameter s in [0, 1] from ruckig (``line_move``): every joint keeps its speed, acceleration and
+jerk limit, all joints start and stop together (phase-synchronised), and the path is exactly the
+straight line, whatever its timing. The quintic smoothstep remains for the approach ramps.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 #: peak |ds/dt| and |d2s/dt2| of the quintic smoothstep s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5
 QUINTIC_PEAK_VEL = 1.875
@@ -36,6 +43,96 @@ def quintic_duration(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
 def round_up(duration: float, dt: float) -> float:
     """``duration`` rounded up to a whole number of samples of ``dt`` (at least one)."""
     return max(1, int(np.ceil(duration / dt - 1e-9))) * dt
+
+
+#: air moves are timed at this fraction of each limit: ruckig's profile meets a limit to within
+#: floating-point rounding (~3e-13 relative), and a sampled second difference (an average of
+#: the acceleration) must not read above the limit from that rounding alone
+LIMIT_MARGIN = 1.0 - 1e-10
+#: a move whose optimum overruns a whole number of samples by less than this (samples) ends on
+#: that sample: the margin's own lengthening (<= 1e-10 of the duration) costs no sample
+ROUND_TOLERANCE = 1e-6
+
+
+def _path_limits(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray, jmax: np.ndarray
+                 ) -> tuple[float, float, float]:
+    """Limits of the path parameter s of the line q0 + s delta: the largest |ds/dt|,
+    |d2s/dt2|, |d3s/dt3| that keep every joint within vmax, amax, jmax (per joint)."""
+    d = np.abs(np.asarray(delta, dtype=float)) / LIMIT_MARGIN
+    m = d > 1e-12
+    return (float(np.min(np.asarray(vmax)[m] / d[m])), float(np.min(np.asarray(amax)[m] / d[m])),
+            float(np.min(np.asarray(jmax)[m] / d[m])))
+
+
+def _ruckig_unit(v: float, a: float, j: float, t_min: float = 0.0) -> Trajectory:
+    """ruckig's time-optimal rest-to-rest move of s from 0 to 1 within v, a, j, lasting at
+    least t_min (s)."""
+    inp = InputParameter(1)
+    inp.current_position, inp.target_position = [0.0], [1.0]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+    if t_min > 0.0:
+        inp.minimum_duration = t_min
+    traj = Trajectory(1)
+    res = Ruckig(1).calculate(inp, traj)
+    if res not in (Result.Working, Result.Finished):
+        raise ValueError(f"ruckig could not time the move: {res}")
+    return traj
+
+
+@dataclass(frozen=True)
+class LineProfile:
+    """The path parameter of a timed line move at the sample times t (K,) s: s, ds/dt,
+    d2s/dt2 (K,), from 0 at rest to 1 at rest; duration a whole number of samples."""
+
+    t: np.ndarray
+    s: np.ndarray
+    sd: np.ndarray
+    sdd: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+
+def line_profile(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray, jmax: np.ndarray,
+                 dt: float) -> LineProfile:
+    """Time-optimal jerk-limited timing of the joint-space line q0 -> q0 + delta within the
+    per-joint limits vmax (rad/s), amax (rad/s^2), jmax (rad/s^3), its duration rounded up to
+    whole samples of dt (the profile is recomputed for that duration, so it still ends at rest
+    on the sample)."""
+    v, a, j = _path_limits(delta, vmax, amax, jmax)
+    traj = _ruckig_unit(v, a, j)
+    # whole samples; where the optimum overruns them by < ROUND_TOLERANCE, the profile is
+    # sampled to the last whole sample and ends there (s = 1; the rest of the optimum moves s
+    # by ~ j (4e-10 s)^3, nothing)
+    steps = max(1, int(np.ceil(traj.duration / dt - ROUND_TOLERANCE)))
+    T = steps * dt
+    if T > traj.duration:
+        traj = _ruckig_unit(v, a, j, t_min=T)
+    K = steps + 1
+    t = np.arange(K) * dt
+    s, sd, sdd = np.empty(K), np.empty(K), np.empty(K)
+    for i, ti in enumerate(t):
+        p, vv, aa = traj.at_time(min(ti, traj.duration))
+        s[i], sd[i], sdd[i] = p[0], vv[0], aa[0]
+    s[0], s[-1] = 0.0, 1.0
+    sd[[0, -1]] = 0.0
+    sdd[[0, -1]] = 0.0
+    return LineProfile(t=t, s=s, sd=sd, sdd=sdd)
+
+
+def line_move(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+              jmax: np.ndarray, dt: float) -> np.ndarray | None:
+    """Samples (K, n) rad of the jerk-limited straight joint-space move q0 -> q1 (both ends
+    included, every dt s, at rest at both) within vmax, amax, jmax per joint, or None if there
+    is nothing to move."""
+    q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    if np.max(np.abs(q1 - q0)) < 1e-12:
+        return None
+    prof = line_profile(q1 - q0, vmax, amax, jmax, dt)
+    q = q0 + prof.s[:, None] * (q1 - q0)
+    q[-1] = q1
+    return q
 
 
 def quintic_move(q0: np.ndarray, q1: np.ndarray, t: np.ndarray, duration: float) -> np.ndarray:

@@ -20,7 +20,8 @@ from .reader import SceneReader
 #: the envelope's tables and their keys
 SCHEMA: dict[str, set[str]] = {
     "scene": {"name", "description", "cell"},
-    "motion": {"dt_s", "max_accel_deg_s2", "transition_speed_fraction", "approach_speed_mm_s"},
+    "motion": {"dt_s", "max_accel_deg_s2", "max_jerk_deg_s3", "transition_speed_fraction",
+               "approach_speed_mm_s"},
     "limits": {"max_planned_seam_deviation_mm", "max_seam_deviation_mm",
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
                "min_clearance_mm", "budget_s", "budget_gb"},
@@ -28,18 +29,24 @@ SCHEMA: dict[str, set[str]] = {
     "output": {"video", "width", "height", "fps", "plots"},
 }
 DEFAULT_CELL = "zhang2012"
+#: without ``[motion] max_jerk_deg_s3`` a joint's jerk limit is its acceleration limit over this
+#: time (s): the acceleration ramps from 0 to its limit in 50 ms
+DEFAULT_JERK_RISE_S = 0.05
 
 
 @dataclass(frozen=True)
 class MotionSpec:
-    """Sampling and transition limits: plan step dt (s), max_accel (n,) rad/s^2 per joint of
-    the cell's joint vector (per arm for the two-robot cell), the transition speed as a fraction
-    of each joint's limit, the approach speed along the torch axis (m/s)."""
+    """Sampling and transition limits: plan step dt (s), max_accel (n,) rad/s^2 and max_jerk
+    (n,) rad/s^3 per joint of the cell's joint vector (per arm for the two-robot cell), the
+    transition speed as a fraction of each joint's limit, the approach speed along the torch
+    axis (m/s). max_jerk defaults to max_accel / ``DEFAULT_JERK_RISE_S`` (each joint reaches
+    its acceleration limit in 50 ms)."""
 
     dt: float
     max_accel: np.ndarray
     transition_speed_fraction: float
     approach_speed: float
+    max_jerk: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -139,10 +146,14 @@ def _check_steps(r: SceneReader, dt: float, timestep: float) -> None:
 
 def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> MotionSpec:
     mo = r.table("motion", required=False)
+    accel_deg_s2 = r.vector("motion", mo, "max_accel_deg_s2", n_accel, default_deg_s2, lo=0.0,
+                            hi=100_000.0)
     motion = MotionSpec(
         dt=r.number("motion", mo, "dt_s", 0.01, lo=1e-4, hi=0.1),
-        max_accel=np.deg2rad(r.vector("motion", mo, "max_accel_deg_s2", n_accel,
-                                      default_deg_s2, lo=0.0, hi=100_000.0)),
+        max_accel=np.deg2rad(accel_deg_s2),
+        max_jerk=np.deg2rad(r.vector("motion", mo, "max_jerk_deg_s3", n_accel,
+                                     list(np.asarray(accel_deg_s2) / DEFAULT_JERK_RISE_S),
+                                     lo=0.0, hi=1e7)),
         transition_speed_fraction=r.number("motion", mo, "transition_speed_fraction", 0.5,
                                            lo=0.01, hi=1.0),
         approach_speed=r.number("motion", mo, "approach_speed_mm_s", 50.0, lo=1.0,
@@ -151,6 +162,8 @@ def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> Motion
     if np.any(motion.max_accel <= 0):
         raise r.fail("motion", "max_accel_deg_s2 must be > 0 for every joint",
                      "max_accel_deg_s2")
+    if np.any(motion.max_jerk <= 0):
+        raise r.fail("motion", "max_jerk_deg_s3 must be > 0 for every joint", "max_jerk_deg_s3")
     return motion
 
 

@@ -3,7 +3,7 @@ weld the helix (re-timed with smooth ramps) -> retract -> robot home.
 
 Every sample of the approach, the weld and the retract is solved by our converged 5-D law with
 downhand and joint-limit avoidance in the null space (``kinematics.clik.follow``); the moves
-from and to home are quintic joint moves. Joints ``q = [J1..J6, P]`` (rad); targets in the
+from and to home are jerk-limited straight joint-space moves (``planning.timing.line_move``). Joints ``q = [J1..J6, P]`` (rad); targets in the
 table frame W (m). The positioner stays where the weld left it (a turning table needs no
 return to zero; unwinding is a loading-station matter).
 """
@@ -23,7 +23,7 @@ from ...robots.fdv8 import RedundantCell
 from .scene import PositionerScene
 from ...seams.base import resample_arclength
 from ...seams.helix import Helix
-from ...planning.timing import quintic_duration, quintic_move, round_up, weld_profile
+from ...planning.timing import line_move, weld_profile
 from ...planning.plan import Plan, PlanFailure, Segment
 
 log = logging.getLogger(__name__)
@@ -204,11 +204,10 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     q_pre = up.q[-1]
     pieces: list[tuple[str, bool, np.ndarray, np.ndarray]] = []  # (name, welding, q, iters)
     home = scene.home
-    dur = round_up(quintic_duration(q_pre - home, vmax, amax), dt)
-    tt = np.arange(int(round(dur / dt)) + 1) * dt
-    pieces.append(("move_to_start", False, quintic_move(home, q_pre, tt, dur),
-                   np.zeros(len(tt), dtype=int)))
-    t_now = dur
+    jmax = scene.motion.max_jerk
+    move = _air_move(home, q_pre, vmax, amax, jmax, dt)
+    pieces.append(("move_to_start", False, move, np.zeros(len(move), dtype=int)))
+    t_now = (len(move) - 1) * dt
     for name, welding, tg in (("approach", False, approach_tg), ("weld", True, weld_tg),
                               ("retract", False, retract_tg)):
         q_from = pieces[-1][2][-1]
@@ -230,11 +229,17 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     # the robot returns home; the positioner stays
     q_end = pieces[-1][2][-1]
     q_home = np.concatenate([home[:6], q_end[6:]])
-    dur = round_up(quintic_duration(q_home - q_end, vmax, amax), dt)
-    tt = np.arange(int(round(dur / dt)) + 1) * dt
-    pieces.append(("return_home", False, quintic_move(q_end, q_home, tt, dur),
-                   np.zeros(len(tt), dtype=int)))
+    move = _air_move(q_end, q_home, vmax, amax, jmax, dt)
+    pieces.append(("return_home", False, move, np.zeros(len(move), dtype=int)))
     return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n), tau, q_start, dt, None)
+
+
+def _air_move(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
+              jmax: np.ndarray, dt: float) -> np.ndarray:
+    """The jerk-limited straight joint-space move q0 -> q1 (K, n) rad; the one sample q0 if
+    there is nothing to move."""
+    move = line_move(q0, q1, vmax, amax, jmax, dt)
+    return np.asarray(q0, float)[None, :] if move is None else move
 
 
 def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,

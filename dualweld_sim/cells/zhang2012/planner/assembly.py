@@ -56,9 +56,10 @@ class _Builder:
 
 
 def _joint_move(b: _Builder, ctx: PassContext, name: str, target: np.ndarray) -> None:
-    """Append the quintic joint-space move of both robots from the last sample to target (12,)
-    within ctx's move limits (nothing if there is nothing to move)."""
-    path = joint_path(b.last, target, ctx.vm12, ctx.am12, ctx.dt)
+    """Append the jerk-limited straight joint-space move of both robots from the last sample to
+    target (12,) within ctx's move limits (nothing if there is nothing to move): the samples
+    ``MoveProbe`` probed."""
+    path = joint_path(b.last, target, ctx)
     if path is not None:
         b.add(name, path)
 

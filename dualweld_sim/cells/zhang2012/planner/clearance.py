@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from ....robots.arm import Arm
-from ....planning.timing import quintic_duration, quintic_move, round_up
+from ....planning.timing import line_move
 from .context import PassContext
 from .retreats import r1_retreat_poses
 
@@ -26,15 +26,11 @@ MOVE_CLEARANCE_RESERVE = 1e-3
 MOVE_PROBE_CHUNK = 50
 
 
-def joint_path(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
-               dt: float) -> np.ndarray | None:
-    """Samples (K, n) of the shortest quintic rest-to-rest move q0 -> q1 within vmax, amax
-    (both ends included), or None if there is nothing to move."""
-    if np.max(np.abs(q1 - q0)) < 1e-12:
-        return None
-    T = round_up(quintic_duration(q1 - q0, vmax, amax), dt)
-    tt = np.arange(int(round(T / dt)) + 1) * dt
-    return quintic_move(q0, q1, tt, T)
+def joint_path(q0: np.ndarray, q1: np.ndarray, ctx: PassContext) -> np.ndarray | None:
+    """Samples (K, 12) rad, every ctx.dt, of the shortest jerk-limited rest-to-rest straight
+    joint-space move q0 -> q1 (12,) within ctx's vm12, am12, jm12 (both ends included), or None
+    if there is nothing to move. The planner probes and the pass plays these same samples."""
+    return line_move(q0, q1, ctx.vm12, ctx.am12, ctx.jm12, ctx.dt)
 
 
 def track_clearance(clearance: Clearance | None, q1: np.ndarray, q2: np.ndarray) -> float:
@@ -69,8 +65,9 @@ class MoveProbe:
         self._retreat_poses: list[np.ndarray] | None = None
 
     def path_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
-        """Whether the quintic joint move qa -> qb (12,) rad keeps the limit at every sample."""
-        path = joint_path(qa, qb, self.ctx.vm12, self.ctx.am12, self.ctx.dt)
+        """Whether the joint move qa -> qb (12,) rad (``joint_path``) keeps the limit at every
+        sample."""
+        path = joint_path(qa, qb, self.ctx)
         if path is None:
             return True
         for i in range(0, len(path), MOVE_PROBE_CHUNK):
@@ -100,7 +97,7 @@ class MoveProbe:
     def retreat_ok(self, kind: str, q2a: np.ndarray, q2b: np.ndarray) -> bool:
         """Whether r2's move q2a -> q2b keeps the limit at every sample with r1 out of the
         way: r1 moves from its pose at the move's start to a retreat pose (r2 still), r2 moves,
-        r1 moves on to its pose at the move's end (r2 still); each a quintic joint move. The
+        r1 moves on to its pose at the move's end (r2 still); each a ``joint_path`` move. The
         first retreat pose that clears is remembered for the move."""
         q1a, q1b = self.r1_ends(kind)
         for R in self.retreat_poses():

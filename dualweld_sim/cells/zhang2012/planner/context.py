@@ -31,8 +31,8 @@ class WeldArc:
 class PassContext:
     """What the steps of ``plan_pass`` need of the scene and the arm.
 
-    dt s; vmax (6,) rad/s (the arm's joint speed limit); vm12, am12 (12,) rad/s, rad/s^2 the
-    limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
+    dt s; vmax (6,) rad/s (the arm's joint speed limit); vm12, am12, jm12 (12,) rad/s,
+    rad/s^2, rad/s^3 the limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
     (4, 4) the torch tip and r1's flange while welding, T_E1_T1 flange -> tip, T_app
     (n_app, 4, 4) r1's flange from lifted to the weld pose, all in R1; home1, home2 (6,) rad or
     None as the scene gives them; arcs the weld arcs in the order welded.
@@ -42,6 +42,7 @@ class PassContext:
     vmax: np.ndarray
     vm12: np.ndarray
     am12: np.ndarray
+    jm12: np.ndarray
     min_clearance: float
     spot: WeldSpot
     angles: TorchAngles
@@ -110,7 +111,9 @@ def pass_context(scene: Scene, arm: Arm) -> PassContext:
     T_R1_T1 = torch_pose(spot, angles)
     return PassContext(
         dt=dt, vmax=vmax, vm12=np.concatenate([vtrans, vtrans]),
-        am12=np.concatenate([amax, amax]), min_clearance=scene.limits.min_clearance,
+        am12=np.concatenate([amax, amax]),
+        jm12=np.concatenate([scene.motion.max_jerk, scene.motion.max_jerk]),
+        min_clearance=scene.limits.min_clearance,
         spot=spot, angles=angles, lift=w.lift,
         T_R1_T1=T_R1_T1, T_E1_T1=scene.T_E1_T1, T_weld1=T_R1_T1 @ tf.inv(scene.T_E1_T1),
         T_app=approach_poses(scene, T_R1_T1, dt), home1=scene.home.get("r1"),
