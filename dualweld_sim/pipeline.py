@@ -21,6 +21,7 @@ import numpy as np
 from . import cells
 from .checks.evaluate import PassData, evaluate
 from .checks.geometry import evaluate_samples, geom_groups, pair_category
+from .planning.cycle import cycle_time, schedule_report
 from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
 from .report.summary import build_report
@@ -121,7 +122,9 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
     timings.update(analysis.timings)
     timings["check_s"] = time.perf_counter() - t0
     extra = {"segments": [{"name": s.name, "t0": s.t0, "t1": s.t1, "welding": s.welding}
-                          for s in plan.segments], **analysis.sections}
+                          for s in plan.segments], "cycle_time": cycle_time(plan),
+             "weld_schedule": schedule_report(scene.schedule, plan),
+             **analysis.sections}
     report = build_report(scene.name, checks, metrics, joints.table(), extra)
     rec = RunRecord(scene=scene, kind=kind, spec=cm.spec, model=cm.model, joints=joints,
                     plan=plan, q_sim=q_sim, qpos_sim=sim.qpos, pd=pd, checks=checks,

@@ -40,6 +40,15 @@ def test_seam2_passes_every_check_and_meets_the_targets(seam2_out):
     assert [j["name"] for j in rep["joints"]][:2] == ["r1/joint1", "r1/joint2"]
     assert {j["robot"] for j in rep["joints"]} == {"r1", "r2"}
     assert (out / "report.md").read_text().startswith("# dualweld run")
+    # cycle time: the segments' durations by kind; the return between the arcs jerk-limited
+    c = rep["cycle_time"]
+    assert c["total_s"] == pytest.approx(rep["segments"][-1]["t1"], abs=1e-6)
+    assert c["arc_on_s"] == pytest.approx(sum(s["t1"] - s["t0"] for s in rep["segments"]
+                                              if s["welding"]), abs=1e-6)
+    assert c["arc_on_s"] + c["air_s"] == pytest.approx(c["total_s"], abs=1e-6)
+    ret = [s for s in c["segments"] if s["name"] == "return_before_arc2"]
+    assert len(ret) == 1 and ret[0]["duration_s"] <= 4.5 and ret[0]["kind"] == "air"
+    assert "## Cycle time" in (out / "report.md").read_text()
     assert "testcase" in (out / "checks.xml").read_text()
     for p in ("r1_displacement", "r1_velocity", "r1_acceleration", "r2_displacement",
               "r2_velocity", "r2_acceleration", "tool_paths"):

@@ -14,7 +14,9 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Segment:
-    """A named time span of the pass: samples [i0, i1] inclusive, times t0..t1 (s)."""
+    """A named time span of the pass: samples [i0, i1] inclusive, times t0..t1 (s); welding:
+    the arc is on; dwell: the arc is on with the torch at rest on the seam (start or crater
+    dwell; welding too); pass_name: the weld pass it belongs to ("" in a single-pass plan)."""
 
     name: str
     i0: int
@@ -22,6 +24,8 @@ class Segment:
     t0: float
     t1: float
     welding: bool
+    dwell: bool = False
+    pass_name: str = ""
 
 
 @dataclass(frozen=True)

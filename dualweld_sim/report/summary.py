@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..checks.check import Check
+from .cycle_table import cycle_markdown
 
 
 def _clean(x: Any) -> Any:
@@ -74,6 +75,7 @@ def report_markdown(report: dict, run_info: dict[str, str] | None = None) -> str
         lines += ["", "## Segments", "", "| segment | from (s) | to (s) |", "|---|---|---|"]
         for s in report["segments"]:
             lines.append(f"| {s['name']} | {s['t0']:.2f} | {s['t1']:.2f} |")
+    lines += cycle_markdown(report)
     return "\n".join(lines) + "\n"
 
 

@@ -1,8 +1,8 @@
 """The scene envelope: the tables every cell kind reads the same way.
 
-``[scene]`` (name, description, cell), ``[motion]`` (sample step, joint accelerations, transition
-speed, approach speed), ``[limits]`` (the checks' limits), ``[sim]`` (MuJoCo timestep) and
-``[output]`` (MP4 and plots). Same keys, same validation, same messages in every cell; a cell
+``[scene]`` (name, description, cell), ``[motion]`` (sample step, joint accelerations and jerks,
+transition speed, approach speed), ``[limits]`` (the checks' limits), ``[sim]`` (MuJoCo timestep),
+``[output]`` (MP4 and plots) and ``[schedule]`` (the weld schedule, ``scenefile/schedule.py``). Same keys, same validation, same messages in every cell; a cell
 supplies only how many joints ``max_accel_deg_s2`` has and its default values. SI inside.
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import ClassVar
 import numpy as np
 
 from .reader import SceneReader
+from .schedule import SCHEDULE_KEYS, WeldSchedule, read_schedule
 
 #: the envelope's tables and their keys
 SCHEMA: dict[str, set[str]] = {
@@ -27,6 +28,7 @@ SCHEMA: dict[str, set[str]] = {
                "min_clearance_mm", "budget_s", "budget_gb"},
     "sim": {"timestep_s"},
     "output": {"video", "width", "height", "fps", "plots"},
+    "schedule": SCHEDULE_KEYS,
 }
 DEFAULT_CELL = "zhang2012"
 #: without ``[motion] max_jerk_deg_s3`` a joint's jerk limit is its acceleration limit over this
@@ -90,6 +92,7 @@ class Envelope:
     limits: LimitsSpec
     output: OutputSpec
     timestep: float
+    schedule: WeldSchedule
 
     def fields(self) -> dict:
         """The envelope's values as keyword arguments of a cell's scene dataclass."""
@@ -115,7 +118,8 @@ def read_envelope(r: SceneReader, n_accel: int, accel_default_deg_s2: list[float
                    motion=_motion(r, n_accel, accel_default_deg_s2),
                    limits=_limits(r), output=_output(r),
                    timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
-                                     0.002, lo=1e-5, hi=0.01))
+                                     0.002, lo=1e-5, hi=0.01),
+                   schedule=read_schedule(r))
     _check_steps(r, env.motion.dt, env.timestep)
     return env
 

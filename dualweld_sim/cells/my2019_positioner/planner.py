@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import IKFailed
+from ...errors import IKFailed, InputError
 from ...kinematics.clik.follow import follow
 from ...kinematics.clik.options import OurLawOptions
 from ...kinematics.clik.start import START_SEEDS, solve_start_at
@@ -23,11 +23,13 @@ from ...robots.fdv8 import RedundantCell
 from .scene import PositionerScene
 from ...seams.base import resample_arclength
 from ...seams.helix import Helix
-from ...planning.timing import line_move, weld_profile
+from ...planning.timing import line_move, round_up, weld_profile
 from ...planning.plan import Plan, PlanFailure, Segment
 
 log = logging.getLogger(__name__)
 ROBOT = "fdv8+positioner"
+#: the pass's dwell segments (arc on, torch at rest on the seam; ``[schedule]``)
+DWELL_SEGMENTS = ("start_dwell", "crater_dwell")
 
 
 @dataclass(frozen=True)
@@ -157,10 +159,22 @@ def downhand_positioner_angles(cell: RedundantCell, p_w: np.ndarray, n_w: np.nda
     return sorted(sols, key=reach)
 
 
+def _check_schedule(scene: PositionerScene) -> None:
+    """This pass has one weld segment, "weld", at the seam's own speed."""
+    for name, sch in scene.schedule.segments.items():
+        if name != "weld":
+            raise InputError(f"{scene.path.name}: [[schedule.segments]] segment {name!r} is not "
+                             "a weld segment of this pass (its weld segment: weld)")
+        if sch.speed is not None:
+            raise InputError(f"{scene.path.name}: [[schedule.segments]] speed_mm_s: this cell "
+                             "welds at the seam's speed ([weld] speed_mm_s, or the helix's)")
+
+
 def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
                     parts: tuple | None = None) -> Plan:
     """Plan the scene's pass (the helix, or a seam from geometry on ``parts``); a sample that
     cannot be solved ends the plan with a failure."""
+    _check_schedule(scene)
     opts = options(scene)
     dt = scene.dt
     work, travel = scene.work_angle, scene.travel_angle
@@ -208,9 +222,17 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     move = _air_move(home, q_pre, vmax, amax, jmax, dt)
     pieces.append(("move_to_start", False, move, np.zeros(len(move), dtype=int)))
     t_now = (len(move) - 1) * dt
+    sch = scene.schedule.for_segment("weld")
     for name, welding, tg in (("approach", False, approach_tg), ("weld", True, weld_tg),
                               ("retract", False, retract_tg)):
         q_from = pieces[-1][2][-1]
+        dwell = sch.start_dwell if name == "weld" else sch.crater_dwell if name == "retract" \
+            else 0.0
+        if dwell > 0.0:  # arc on, torch at rest on the seam's start / end
+            n_hold = int(round(round_up(dwell, dt) / dt)) + 1
+            pieces.append(("start_dwell" if name == "weld" else "crater_dwell", False,
+                           np.tile(q_from, (n_hold, 1)), np.zeros(n_hold, dtype=int)))
+            t_now += (n_hold - 1) * dt
         res = follow(cell, tg, q_from, dt, t0=t_now, opts=opts)
         if res.failure is None and not np.all(cell.in_range(res.q)):
             k = int(np.argmin(cell.in_range(res.q)))
@@ -256,7 +278,8 @@ def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,
         n = len(q)
         first = n_total - 1 if k > 0 else 0
         last = n_total + n - 1
-        segs.append(Segment(name, first, last, first * dt, last * dt, welding))
+        dwell = name in DWELL_SEGMENTS
+        segs.append(Segment(name, first, last, first * dt, last * dt, welding or dwell, dwell))
         weld.append(np.arange(1, n + 1) if (welding and k > 0) else
                     np.arange(n) if welding else np.full(n, -1))
         qs.append(q)
@@ -265,7 +288,7 @@ def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,
     q = np.concatenate(qs)
     weld_index = np.concatenate(weld)
     for s in segs:
-        if s.welding and s.i0 > 0:
+        if s.welding and not s.dwell and s.i0 > 0:
             weld_index[s.i0] = 0
     m = int(weld_index.max()) + 1 if np.any(weld_index >= 0) else 0
     seam_p, seam_t, seam_n = seam

@@ -15,6 +15,7 @@ import numpy as np
 from .clearance import joint_path
 from .context import PassContext, WeldArc
 from ....planning.plan import Plan, Segment
+from ....planning.timing import round_up
 from .result import zhang_plan
 
 #: r1's retreat pose (6,) rad for r2's move (kind, q2 from, q2 to), or None to move plainly
@@ -36,8 +37,9 @@ class _Builder:
         return self.q[-1][-1]
 
     def add(self, name: str, q: np.ndarray, welding: bool = False,
-            widx: np.ndarray | None = None) -> None:
-        """Append a segment whose first sample equals the current last sample."""
+            widx: np.ndarray | None = None, dwell: bool = False) -> None:
+        """Append a segment whose first sample equals the current last sample; a dwell is
+        arc-on at rest (welding in the segment list, no seam samples of its own)."""
         q = np.asarray(q)
         i0 = self.n - 1
         self.q.append(q[1:])
@@ -48,7 +50,14 @@ class _Builder:
         self.widx.append(w[1:])
         self.n += len(q) - 1
         self.segments.append(Segment(name, i0, self.n - 1, i0 * self.dt, (self.n - 1) * self.dt,
-                                     welding))
+                                     welding or dwell, dwell))
+
+    def hold(self, name: str, duration: float) -> None:
+        """Append a dwell: the last sample held for ``duration`` (s, rounded up to samples;
+        nothing for 0)."""
+        if duration > 0.0:
+            n = int(round(round_up(duration, self.dt) / self.dt))
+            self.add(name, np.tile(self.last, (n + 1, 1)), dwell=True)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q = np.concatenate(self.q)
@@ -81,14 +90,17 @@ def _r2_move(b: _Builder, ctx: PassContext, retreat_for: RetreatFor | None, name
 def _weld_arc(b: _Builder, arc: WeldArc, q1_app: np.ndarray, q2: np.ndarray, offset: int
               ) -> np.ndarray:
     """Append arc k's approach (r1 along q1_app (n_app, 6), lifted -> weld), weld (r2 along q2
-    (n, 6), seam samples offset.. in the plan's seam arrays) and retract; the weld's sample
-    times (n,) s."""
+    (n, 6), seam samples offset.. in the plan's seam arrays) and retract, with the arc's start
+    and crater dwell (``start_dwell_arc<k>``, ``crater_dwell_arc<k>``) around the weld; the
+    weld's sample times (n,) s."""
     k = arc.k
     b.add(f"approach_arc{k}", np.hstack([q1_app, np.tile(q2[0], (len(q1_app), 1))]))
+    b.hold(f"start_dwell_arc{k}", arc.start_dwell)
     widx = offset + np.arange(len(q2))
     i_start = b.n - 1
     b.add(f"weld_arc{k}", np.hstack([np.tile(q1_app[-1], (len(q2), 1)), q2]), welding=True,
           widx=widx)
+    b.hold(f"crater_dwell_arc{k}", arc.crater_dwell)
     b.add(f"retract_arc{k}", np.hstack([q1_app[::-1], np.tile(q2[-1], (len(q1_app), 1))]))
     return (i_start + np.arange(len(q2))) * b.dt
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .... import transforms as tf
+from ....errors import InputError
 from ....robots.arm import Arm
 from ..scene import ZhangScene as Scene
 from ....seams.base import SeamFrames, resample_arclength
@@ -20,11 +21,14 @@ from ....planning.timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_pr
 @dataclass(frozen=True)
 class WeldArc:
     """Weld arc k of the seam, resampled for the weld profile: frames in work_frame (m) and
-    r2's flange targets (n, 4, 4) in R2, one per sample."""
+    r2's flange targets (n, 4, 4) in R2, one per sample; the start and crater dwell (s) of its
+    schedule (``[schedule]``, segment ``weld_arc<k>``)."""
 
     k: int
     frames: SeamFrames
     targets: np.ndarray
+    start_dwell: float = 0.0
+    crater_dwell: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -72,17 +76,26 @@ def _flange2_targets(scene: Scene, T_u: np.ndarray) -> np.ndarray:
 
 
 def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
-    """The scene's weld arcs at constant travel speed with smooth ramps, sampled every dt (s),
-    with r2's flange targets that put each seam point at the spot, normal up."""
+    """The scene's weld arcs at constant travel speed (the arc's schedule's, else [weld]'s)
+    with smooth ramps, sampled every dt (s), with r2's flange targets that put each seam point
+    at the spot, normal up."""
     w = scene.weld
     seam = seam_model(scene)
+    known = {f"weld_arc{k}" for k in w.arcs}
+    unknown = sorted(set(scene.schedule.segments) - known)
+    if unknown:
+        raise InputError(f"{scene.path.name}: [[schedule.segments]] segment {unknown[0]!r} is "
+                         f"not a weld segment of this pass (its weld segments: "
+                         f"{', '.join(sorted(known))})")
     arcs = []
     for k in w.arcs:
+        sch = scene.schedule.for_segment(f"weld_arc{k}")
         arc = seam.arc(k)
         length = resample_arclength(arc, s_query=np.array([0.0, 1e9])).length
-        prof = weld_profile(length, w.speed, w.ramp, dt)
+        prof = weld_profile(length, sch.speed if sch.speed is not None else w.speed, w.ramp, dt)
         frames = resample_arclength(arc, s_query=prof.s)
-        arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames))))
+        arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames)),
+                            start_dwell=sch.start_dwell, crater_dwell=sch.crater_dwell))
     return tuple(arcs)
 
 
