@@ -15,6 +15,7 @@ from ..scene import ZhangScene as Scene
 from ....seams.base import SeamFrames, resample_arclength
 from ....seams.mitre import MitreOvalSeam
 from ....planning.downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
+from ....planning.weave import lateral_in_seam_frame
 from ....planning.timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_profile
 
 
@@ -22,13 +23,16 @@ from ....planning.timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_pr
 class WeldArc:
     """Weld arc k of the seam, resampled for the weld profile: frames in work_frame (m) and
     r2's flange targets (n, 4, 4) in R2, one per sample; the start and crater dwell (s) of its
-    schedule (``[schedule]``, segment ``weld_arc<k>``)."""
+    schedule (``[schedule]``, segment ``weld_arc<k>``); with ``[weave]``, frames.p is the woven
+    path: the seam point + weave (n,) m * lateral (n, 3) (unit, work_frame), t and n the seam's."""
 
     k: int
     frames: SeamFrames
     targets: np.ndarray
     start_dwell: float = 0.0
     crater_dwell: float = 0.0
+    weave: np.ndarray | None = None
+    lateral: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -92,11 +96,31 @@ def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
         sch = scene.schedule.for_segment(f"weld_arc{k}")
         arc = seam.arc(k)
         length = resample_arclength(arc, s_query=np.array([0.0, 1e9])).length
-        prof = weld_profile(length, sch.speed if sch.speed is not None else w.speed, w.ramp, dt)
+        speed = sch.speed if sch.speed is not None else w.speed
+        prof = weld_profile(length, speed, w.ramp, dt)
         frames = resample_arclength(arc, s_query=prof.s)
+        y = lat = None
+        if w.weave is not None:
+            frames, y, lat = _woven(scene, frames, speed)
         arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames)),
-                            start_dwell=sch.start_dwell, crater_dwell=sch.crater_dwell))
+                            start_dwell=sch.start_dwell, crater_dwell=sch.crater_dwell,
+                            weave=y, lateral=lat))
     return tuple(arcs)
+
+
+def _woven(scene: Scene, frames: SeamFrames, speed: float
+           ) -> tuple[SeamFrames, np.ndarray, np.ndarray]:
+    """The seam frames with the scene's weave added to their points (tangent and normal kept:
+    downhand holds for the seam), the offsets (n,) m and their direction (n, 3)."""
+    w = scene.weld
+    try:
+        weave = w.weave.at_speed(speed)
+    except ValueError as exc:
+        raise InputError(f"{scene.path.name}: [weave] {exc}") from None
+    T_S_T1 = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll).T_S_T1()
+    lat = frames.rotations() @ lateral_in_seam_frame(T_S_T1)
+    y = weave.offset(frames.s - frames.s[0])
+    return SeamFrames(s=frames.s, p=frames.p + y[:, None] * lat, t=frames.t, n=frames.n), y, lat
 
 
 def approach_poses(scene: Scene, T_R1_T1: np.ndarray, dt: float) -> np.ndarray:
