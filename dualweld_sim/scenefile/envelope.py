@@ -1,8 +1,8 @@
 """The scene envelope: the tables every cell kind reads the same way.
 
-``[scene]`` (name, description, cell), ``[motion]`` (sample step, joint accelerations, transition
-speed, approach speed), ``[limits]`` (the checks' limits), ``[sim]`` (MuJoCo timestep) and
-``[output]`` (MP4 and plots). Same keys, same validation, same messages in every cell; a cell
+``[scene]`` (name, description, cell), ``[motion]`` (sample step, joint accelerations and jerks,
+transition speed, approach speed), ``[limits]`` (the checks' limits), ``[sim]`` (MuJoCo timestep),
+``[output]`` (MP4 and plots) and ``[schedule]`` (the weld schedule, ``scenefile/schedule.py``). Same keys, same validation, same messages in every cell; a cell
 supplies only how many joints ``max_accel_deg_s2`` has and its default values. SI inside.
 """
 from __future__ import annotations
@@ -16,34 +16,43 @@ from typing import ClassVar
 import numpy as np
 
 from .reader import SceneReader
+from .schedule import SCHEDULE_KEYS, WeldSchedule, read_schedule
 
 #: the envelope's tables and their keys
 SCHEMA: dict[str, set[str]] = {
     "scene": {"name", "description", "cell"},
-    "motion": {"dt_s", "max_accel_deg_s2", "transition_speed_fraction", "approach_speed_mm_s"},
+    "motion": {"dt_s", "max_accel_deg_s2", "max_jerk_deg_s3", "transition_speed_fraction",
+               "approach_speed_mm_s"},
     "limits": {"max_planned_seam_deviation_mm", "max_seam_deviation_mm",
                "max_downhand_deviation_deg", "max_torch_angle_deviation_deg",
                "min_clearance_mm", "budget_s", "budget_gb"},
     "sim": {"timestep_s"},
     "output": {"video", "width", "height", "fps", "plots", "html"},
+    "schedule": SCHEDULE_KEYS,
     "export": {"dialects", "tolerance_mm", "tolerance_deg", "write"},
 }
 DEFAULT_CELL = "zhang2012"
 #: the robot-program dialects ``[export] dialects`` may name (program.registry has one package
 #: for each; tests/test_program.py checks that the two lists agree)
 EXPORT_DIALECTS = ("krl", "rapid")
+#: without ``[motion] max_jerk_deg_s3`` a joint's jerk limit is its acceleration limit over this
+#: time (s): the acceleration ramps from 0 to its limit in 50 ms
+DEFAULT_JERK_RISE_S = 0.05
 
 
 @dataclass(frozen=True)
 class MotionSpec:
-    """Sampling and transition limits: plan step dt (s), max_accel (n,) rad/s^2 per joint of
-    the cell's joint vector (per arm for the two-robot cell), the transition speed as a fraction
-    of each joint's limit, the approach speed along the torch axis (m/s)."""
+    """Sampling and transition limits: plan step dt (s), max_accel (n,) rad/s^2 and max_jerk
+    (n,) rad/s^3 per joint of the cell's joint vector (per arm for the two-robot cell), the
+    transition speed as a fraction of each joint's limit, the approach speed along the torch
+    axis (m/s). max_jerk defaults to max_accel / ``DEFAULT_JERK_RISE_S`` (each joint reaches
+    its acceleration limit in 50 ms)."""
 
     dt: float
     max_accel: np.ndarray
     transition_speed_fraction: float
     approach_speed: float
+    max_jerk: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -101,6 +110,7 @@ class Envelope:
     output: OutputSpec
     timestep: float
     export: ExportSpec
+    schedule: WeldSchedule
 
     def fields(self) -> dict:
         """The envelope's values as keyword arguments of a cell's scene dataclass."""
@@ -127,7 +137,8 @@ def read_envelope(r: SceneReader, n_accel: int, accel_default_deg_s2: list[float
                    limits=_limits(r), output=_output(r),
                    timestep=r.number("sim", r.table("sim", required=False), "timestep_s",
                                      0.002, lo=1e-5, hi=0.01),
-                   export=_export(r))
+                   export=_export(r),
+                   schedule=read_schedule(r))
     _check_steps(r, env.motion.dt, env.timestep)
     return env
 
@@ -158,10 +169,14 @@ def _check_steps(r: SceneReader, dt: float, timestep: float) -> None:
 
 def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> MotionSpec:
     mo = r.table("motion", required=False)
+    accel_deg_s2 = r.vector("motion", mo, "max_accel_deg_s2", n_accel, default_deg_s2, lo=0.0,
+                            hi=100_000.0)
     motion = MotionSpec(
         dt=r.number("motion", mo, "dt_s", 0.01, lo=1e-4, hi=0.1),
-        max_accel=np.deg2rad(r.vector("motion", mo, "max_accel_deg_s2", n_accel,
-                                      default_deg_s2, lo=0.0, hi=100_000.0)),
+        max_accel=np.deg2rad(accel_deg_s2),
+        max_jerk=np.deg2rad(r.vector("motion", mo, "max_jerk_deg_s3", n_accel,
+                                     list(np.asarray(accel_deg_s2) / DEFAULT_JERK_RISE_S),
+                                     lo=0.0, hi=1e7)),
         transition_speed_fraction=r.number("motion", mo, "transition_speed_fraction", 0.5,
                                            lo=0.01, hi=1.0),
         approach_speed=r.number("motion", mo, "approach_speed_mm_s", 50.0, lo=1.0,
@@ -170,6 +185,8 @@ def _motion(r: SceneReader, n_accel: int, default_deg_s2: list[float]) -> Motion
     if np.any(motion.max_accel <= 0):
         raise r.fail("motion", "max_accel_deg_s2 must be > 0 for every joint",
                      "max_accel_deg_s2")
+    if np.any(motion.max_jerk <= 0):
+        raise r.fail("motion", "max_jerk_deg_s3 must be > 0 for every joint", "max_jerk_deg_s3")
     return motion
 
 

@@ -9,30 +9,38 @@ from dataclasses import dataclass
 import numpy as np
 
 from .... import transforms as tf
+from ....errors import InputError
 from ....robots.arm import Arm
 from ..scene import ZhangScene as Scene
 from ....seams.base import SeamFrames, resample_arclength
 from ....seams.mitre import MitreOvalSeam
 from ....planning.downhand import TorchAngles, WeldSpot, torch_pose, work_frame_poses
+from ....planning.weave import lateral_in_seam_frame
 from ....planning.timing import QUINTIC_PEAK_VEL, round_up, smoothstep5, weld_profile
 
 
 @dataclass(frozen=True)
 class WeldArc:
     """Weld arc k of the seam, resampled for the weld profile: frames in work_frame (m) and
-    r2's flange targets (n, 4, 4) in R2, one per sample."""
+    r2's flange targets (n, 4, 4) in R2, one per sample; the start and crater dwell (s) of its
+    schedule (``[schedule]``, segment ``weld_arc<k>``); with ``[weave]``, frames.p is the woven
+    path: the seam point + weave (n,) m * lateral (n, 3) (unit, work_frame), t and n the seam's."""
 
     k: int
     frames: SeamFrames
     targets: np.ndarray
+    start_dwell: float = 0.0
+    crater_dwell: float = 0.0
+    weave: np.ndarray | None = None
+    lateral: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class PassContext:
     """What the steps of ``plan_pass`` need of the scene and the arm.
 
-    dt s; vmax (6,) rad/s (the arms' joint speed limits, the larger per joint); vm12, am12 (12,) rad/s, rad/s^2 the
-    limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
+    dt s; vmax (6,) rad/s (the arms' joint speed limits, the larger per joint); vm12, am12, jm12
+    (12,) rad/s, rad/s^2, rad/s^3 the limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
     (4, 4) the torch tip and r1's flange while welding, T_E1_T1 flange -> tip, T_app
     (n_app, 4, 4) r1's flange from lifted to the weld pose, all in R1; home1, home2 (6,) rad or
     None as the scene gives them; arcs the weld arcs in the order welded.
@@ -42,6 +50,7 @@ class PassContext:
     vmax: np.ndarray
     vm12: np.ndarray
     am12: np.ndarray
+    jm12: np.ndarray
     min_clearance: float
     spot: WeldSpot
     angles: TorchAngles
@@ -71,18 +80,47 @@ def _flange2_targets(scene: Scene, T_u: np.ndarray) -> np.ndarray:
 
 
 def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
-    """The scene's weld arcs at constant travel speed with smooth ramps, sampled every dt (s),
-    with r2's flange targets that put each seam point at the spot, normal up."""
+    """The scene's weld arcs at constant travel speed (the arc's schedule's, else [weld]'s)
+    with smooth ramps, sampled every dt (s), with r2's flange targets that put each seam point
+    at the spot, normal up."""
     w = scene.weld
     seam = seam_model(scene)
+    known = {f"weld_arc{k}" for k in w.arcs}
+    unknown = sorted(set(scene.schedule.segments) - known)
+    if unknown:
+        raise InputError(f"{scene.path.name}: [[schedule.segments]] segment {unknown[0]!r} is "
+                         f"not a weld segment of this pass (its weld segments: "
+                         f"{', '.join(sorted(known))})")
     arcs = []
     for k in w.arcs:
+        sch = scene.schedule.for_segment(f"weld_arc{k}")
         arc = seam.arc(k)
         length = resample_arclength(arc, s_query=np.array([0.0, 1e9])).length
-        prof = weld_profile(length, w.speed, w.ramp, dt)
+        speed = sch.speed if sch.speed is not None else w.speed
+        prof = weld_profile(length, speed, w.ramp, dt)
         frames = resample_arclength(arc, s_query=prof.s)
-        arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames))))
+        y = lat = None
+        if w.weave is not None:
+            frames, y, lat = _woven(scene, frames, speed)
+        arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames)),
+                            start_dwell=sch.start_dwell, crater_dwell=sch.crater_dwell,
+                            weave=y, lateral=lat))
     return tuple(arcs)
+
+
+def _woven(scene: Scene, frames: SeamFrames, speed: float
+           ) -> tuple[SeamFrames, np.ndarray, np.ndarray]:
+    """The seam frames with the scene's weave added to their points (tangent and normal kept:
+    downhand holds for the seam), the offsets (n,) m and their direction (n, 3)."""
+    w = scene.weld
+    try:
+        weave = w.weave.at_speed(speed)
+    except ValueError as exc:
+        raise InputError(f"{scene.path.name}: [weave] {exc}") from None
+    T_S_T1 = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll).T_S_T1()
+    lat = frames.rotations() @ lateral_in_seam_frame(T_S_T1)
+    y = weave.offset(frames.s - frames.s[0])
+    return SeamFrames(s=frames.s, p=frames.p + y[:, None] * lat, t=frames.t, n=frames.n), y, lat
 
 
 def approach_poses(scene: Scene, T_R1_T1: np.ndarray, dt: float) -> np.ndarray:
@@ -113,7 +151,9 @@ def pass_context(scene: Scene, arm: Arm, arm2: Arm | None = None) -> PassContext
     return PassContext(
         dt=dt, vmax=vmax, vm12=np.concatenate([arm.limits.max_speed * frac,
                                                arm2.limits.max_speed * frac]),
-        am12=np.concatenate([amax, amax]), min_clearance=scene.limits.min_clearance,
+        am12=np.concatenate([amax, amax]),
+        jm12=np.concatenate([scene.motion.max_jerk, scene.motion.max_jerk]),
+        min_clearance=scene.limits.min_clearance,
         spot=spot, angles=angles, lift=w.lift,
         T_R1_T1=T_R1_T1, T_E1_T1=scene.T_E1_T1, T_weld1=T_R1_T1 @ tf.inv(scene.T_E1_T1),
         T_app=approach_poses(scene, T_R1_T1, dt), home1=scene.home.get("r1"),
