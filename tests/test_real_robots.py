@@ -73,13 +73,16 @@ def test_mjcf_flange_is_fk(name, converted):
 
 
 def test_which_ik_each_real_robot_gets(converted):
-    """KUKA and ABB (spherical wrist, joint 3 turning with joint 2) get the closed form; the
-    Fanuc (joint 3 against joint 2) and the UR5e (offset wrist) the DLS solver, saying why."""
-    methods = {n: r.ik_method for n, (r, _) in converted.items()}
-    assert methods == {"kuka_kr16_2": "closed_form", "abb_irb2400": "closed_form",
-                       "fanuc_m10ia": "dls", "ur5e": "dls"}
+    """Every real arm here gets a closed form, saying which: KUKA, ABB and the Fanuc (joint 3
+    against joint 2, a DH sign) the spherical-wrist solver, the UR5e the offset-wrist one."""
+    solvers = {n: (r.ik_method, r.ik_solver.name) for n, (r, _) in converted.items()}
+    assert solvers == {"kuka_kr16_2": ("closed_form", "spherical"),
+                       "abb_irb2400": ("closed_form", "spherical"),
+                       "fanuc_m10ia": ("closed_form", "spherical"),
+                       "ur5e": ("closed_form", "offset_wrist")}
     d = RobotSource(urdf=REAL["fanuc_m10ia"]).describe()
-    assert d["ik"].startswith("damped least squares") and "alpha" in d["ik"]
+    assert d["ik"].startswith("closed form, all 8 branches") and "spherical wrist" in d["ik"]
+    assert "offset wrist" in RobotSource(urdf=REAL["ur5e"]).describe()["ik"]
     assert d["base_link"] == "base_link" and d["tool_link"] == "tool0"
 
 
