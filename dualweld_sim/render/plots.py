@@ -16,7 +16,10 @@ from typing import Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 from matplotlib.transforms import blended_transform_factory
 
 from ..errors import InputError
@@ -39,7 +42,8 @@ def _save(fig: Figure, out_path: pathlib.Path, dpi: int = 110) -> pathlib.Path:
     fd, tmp = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.stem}.", suffix=".tmp.png")
     os.close(fd)
     try:
-        fig.savefig(tmp, format="png", dpi=dpi)
+        # zlib level 1: ~3x faster to encode than the default 6, the files ~25 % larger
+        fig.savefig(tmp, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
         replace_new_file(tmp, out_path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -48,62 +52,147 @@ def _save(fig: Figure, out_path: pathlib.Path, dpi: int = 110) -> pathlib.Path:
     return out_path
 
 
-def _shade_segments(ax, segments: Sequence[Segment] | None, label: bool) -> None:
-    """Lightly shade the (name, t0, t1) time spans (s) on ``ax``; name them if ``label``."""
-    if not segments:
-        return
-    trans = blended_transform_factory(ax.transData, ax.transAxes)
-    for k, (name, t0, t1) in enumerate(segments):
-        c = _SEGMENT_COLOURS[k % len(_SEGMENT_COLOURS)]
-        ax.axvspan(float(t0), float(t1), color=c, alpha=0.10, linewidth=0, zorder=0)
-        if label:
-            ax.text(0.5 * (float(t0) + float(t1)), 0.98, str(name), transform=trans,
-                    ha="center", va="top", fontsize=6.5, color=c, clip_on=True,
-                    bbox=dict(facecolor="white", alpha=0.75, edgecolor="none", pad=0.6))
-
-
 def _grid(n: int) -> tuple[int, int]:
     ncols = min(3, max(n, 1))
     return int(math.ceil(n / ncols)), ncols
 
 
-def _joint_figure(t: np.ndarray, y: np.ndarray, names: Sequence[str], lo: np.ndarray | None,
-                  hi: np.ndarray | None, ylabel: str, title: str,
-                  segments: Sequence[Segment] | None) -> Figure:
-    n = y.shape[1]
-    nrows, ncols = _grid(n)
-    W, H = 4.0 * ncols, 2.8 * nrows + 0.6
-    # a fixed layout (margins in inches) instead of constrained layout: the grid is always the
-    # same, and measuring every tick label for the layout cost ~40 % of the time of a figure
-    fig = Figure(figsize=(W, H))
-    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True,
-                        gridspec_kw=dict(left=0.62 / W, right=1.0 - 0.12 / W, bottom=0.47 / H,
-                                         top=1.0 - 0.65 / H, wspace=0.2, hspace=0.22))
-    for j in range(nrows * ncols):
-        ax = axes[j // ncols][j % ncols]
-        if j >= n:
-            ax.set_visible(False)
-            continue
-        _shade_segments(ax, segments, label=(j // ncols == 0))
-        ax.plot(t, y[:, j], color="#1f3a93", linewidth=1.2)
-        bad = np.zeros(len(t), dtype=bool)
-        if lo is not None and math.isfinite(lo[j]):
-            ax.axhline(lo[j], **_LIMIT_STYLE)
-            bad |= y[:, j] < lo[j]
-        if hi is not None and math.isfinite(hi[j]):
-            ax.axhline(hi[j], **_LIMIT_STYLE)
-            bad |= y[:, j] > hi[j]
-        if bad.any():
-            ax.plot(t[bad], y[bad, j], linestyle="none", marker=".", markersize=3, color="red")
-        # y given: no automatic title placement (nothing is drawn above the axes)
-        ax.set_title(str(names[j]) if j < len(names) else f"joint {j + 1}", fontsize=9, y=1.0)
-        ax.set_ylabel(ylabel, fontsize=8)
-        ax.grid(True, alpha=0.3)
-        ax.tick_params(labelsize=7)
-        if j // ncols == nrows - 1 or j + ncols >= n:
-            ax.set_xlabel("time (s)", fontsize=8)
-    fig.suptitle(title, fontsize=11)
-    return fig
+def _shade_segments(ax, segments: Sequence[Segment] | None) -> None:
+    """Lightly shade the (name, t0, t1) time spans (s) on ``ax``: one collection of full-height
+    bands in the segment colours (the names are in the figure's legend, not on the axes)."""
+    if not segments:
+        return
+    trans = blended_transform_factory(ax.transData, ax.transAxes)
+    verts = [[(float(t0), 0.0), (float(t1), 0.0), (float(t1), 1.0), (float(t0), 1.0)]
+             for _, t0, t1 in segments]
+    colours = [_SEGMENT_COLOURS[k % len(_SEGMENT_COLOURS)] for k in range(len(segments))]
+    ax.add_collection(PolyCollection(verts, facecolors=colours, alpha=0.12, linewidths=0,
+                                     transform=trans, zorder=0), autolim=False)
+
+
+def _legend_shape(segments: Sequence[Segment] | None, width_in: float) -> tuple[int, int]:
+    """(columns, rows) of the segment legend in a figure ``width_in`` inches wide; (0, 0)
+    without segments."""
+    if not segments:
+        return 0, 0
+    longest = max(len(str(name)) for name, _, _ in segments)
+    col_in = 0.45 + 0.062 * longest  # patch + padding + 7.5 pt characters
+    ncol = max(1, min(len(segments), int(width_in // col_in)))
+    rows = -(-len(segments) // ncol)
+    return -(-len(segments) // rows), rows  # the rows filled evenly
+
+
+def _segment_legend(fig: Figure, segments: Sequence[Segment], ncol: int, top: float) -> None:
+    """The segment names as one legend of patches in the segments' band colours, in ``ncol``
+    columns, its top edge at ``top`` (a fraction of the figure height) below the figure's top:
+    every name whole and apart, instead of a label squeezed into each band."""
+    handles = [Patch(facecolor=_SEGMENT_COLOURS[k % len(_SEGMENT_COLOURS)], alpha=0.35,
+                     label=str(name)) for k, (name, _, _) in enumerate(segments)]
+    fig.legend(handles=handles, loc="upper center", ncol=ncol, fontsize=7.5, frameon=False,
+               bbox_to_anchor=(0.5, 1.0 - top), handlelength=1.2, columnspacing=1.2,
+               borderaxespad=0.0)
+
+
+#: velocity and acceleration axes are zoomed to the data when its peak is below this fraction
+#: of the limit (the limit lines then lie outside and the title gives the peak ratio)
+ZOOM_BELOW = 0.5
+
+
+def _y_range(y: np.ndarray, lo: float | None, hi: float | None,
+             zoom: bool) -> tuple[float, float, float | None]:
+    """The y limits of one joint's axes and the peak ratio |y| / limit (None without a
+    finite symmetric limit). ``zoom``: a +-limit quantity whose axes fit the data when its
+    peak is below ZOOM_BELOW of the limit; otherwise the axes show data and limits."""
+    y = y[np.isfinite(y)]
+    ymin, ymax = (float(y.min()), float(y.max())) if y.size else (0.0, 0.0)
+    lim = hi if hi is not None and math.isfinite(hi) else None
+    ratio = None
+    if zoom and lim is not None and lim > 0:
+        peak = max(abs(ymin), abs(ymax))
+        ratio = peak / lim
+        if ratio < ZOOM_BELOW:
+            half = max(1.15 * peak, 1e-3 * lim)
+            return -half, half, ratio
+    for v in (lo, hi):
+        if v is not None and math.isfinite(v):
+            ymin, ymax = min(ymin, v), max(ymax, v)
+    pad = 0.06 * max(ymax - ymin, 1e-9)
+    return ymin - pad, ymax + pad, ratio
+
+
+class _JointGrid:
+    """One subplot per joint (3 columns), drawn once and filled in turn with displacement,
+    velocity and acceleration: the axes, ticks, segment bands and legend are made once per
+    robot, only the curves, limits and labels change between the three PNGs."""
+
+    def __init__(self, t: np.ndarray, n: int, names: Sequence[str],
+                 segments: Sequence[Segment] | None):
+        nrows, ncols = _grid(n)
+        W = 4.0 * ncols
+        ncol, rows = _legend_shape(segments, W)
+        legend_h = 0.2 * rows + (0.05 if rows else 0.0)
+        H = 2.8 * nrows + 0.6 + legend_h
+        fig = Figure(figsize=(W, H))
+        if rows:
+            _segment_legend(fig, segments, ncol, 0.42 / H)
+        # a fixed layout (margins in inches) instead of constrained layout: the grid is always
+        # the same, and measuring every tick label for the layout cost ~40 % of a figure
+        axes = fig.subplots(nrows, ncols, squeeze=False, sharex=True,
+                            gridspec_kw=dict(left=0.62 / W, right=1.0 - 0.12 / W,
+                                             bottom=0.47 / H, top=1.0 - (0.65 + legend_h) / H,
+                                             wspace=0.2, hspace=0.25))
+        self.fig, self.n, self.names = fig, n, list(names)
+        self.axes, self.curves, self.limits, self.bad = [], [], [], []
+        t0, t1 = float(t[0]), float(t[-1])
+        for j in range(nrows * ncols):
+            ax = axes[j // ncols][j % ncols]
+            if j >= n:
+                ax.set_visible(False)
+                continue
+            _shade_segments(ax, segments)
+            (curve,) = ax.plot(t, np.zeros_like(t), color="#1f3a93", linewidth=1.2)
+            lims = (ax.axhline(0.0, **_LIMIT_STYLE), ax.axhline(0.0, **_LIMIT_STYLE))
+            (bad,) = ax.plot([], [], linestyle="none", marker=".", markersize=3, color="red")
+            ax.set_xlim(t0 - 0.02 * (t1 - t0), t1 + 0.02 * (t1 - t0))
+            ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+            ax.xaxis.set_major_locator(MaxNLocator(nbins=7))
+            ax.grid(True, alpha=0.3)
+            ax.tick_params(labelsize=7)
+            if j // ncols == nrows - 1 or j + ncols >= n:
+                ax.set_xlabel("time (s)", fontsize=8)
+            self.axes.append(ax)
+            self.curves.append(curve)
+            self.limits.append(lims)
+            self.bad.append(bad)
+
+    def show(self, t: np.ndarray, y: np.ndarray, lo: np.ndarray | None, hi: np.ndarray | None,
+             ylabel: str, title: str, zoom: bool) -> Figure:
+        """Fill the grid with ``y`` (N, n) and its limits ``lo`` / ``hi`` (n,) or None, in the
+        unit named by ``ylabel``; ``zoom`` as in :func:`_y_range`. Returns the figure."""
+        for j, ax in enumerate(self.axes):
+            yj = y[:, j]
+            lo_j = None if lo is None else float(lo[j])
+            hi_j = None if hi is None else float(hi[j])
+            self.curves[j].set_ydata(yj)
+            bad = np.zeros(len(t), dtype=bool)
+            for line, v, side in ((self.limits[j][0], lo_j, -1), (self.limits[j][1], hi_j, 1)):
+                on = v is not None and math.isfinite(v)
+                line.set_visible(on)
+                if on:
+                    line.set_ydata([v, v])
+                    bad |= (yj < v) if side < 0 else (yj > v)
+            self.bad[j].set_data(t[bad], yj[bad])
+            y0, y1, ratio = _y_range(yj, lo_j, hi_j, zoom)
+            ax.set_ylim(y0, y1)
+            name = self.names[j] if j < len(self.names) else f"joint {j + 1}"
+            if ratio is not None:
+                name += f"   (peak {100 * ratio:.2g} % of limit" + \
+                    (", limit off scale)" if ratio < ZOOM_BELOW else ")")
+            # y given: no automatic title placement (nothing is drawn above the axes)
+            ax.set_title(name, fontsize=9, y=1.0)
+            ax.set_ylabel(ylabel, fontsize=8)
+        self.fig.suptitle(title, fontsize=11, y=1.0 - 0.12 / self.fig.get_figheight())
+        return self.fig
 
 
 def _vec(a, n: int, what: str) -> np.ndarray:
@@ -122,7 +211,10 @@ def plot_joints(t: np.ndarray, q: np.ndarray, names: list[str], lower: np.ndarra
 
     One subplot per joint (2x3 for six joints), limits as dashed red lines (``[lower, upper]``
     for displacement, ``+-vmax`` for velocity, ``+-amax`` for acceleration if given; non-finite
-    limits are skipped), samples beyond a limit marked red.
+    limits are skipped), samples beyond a limit marked red. The segments are shaded in the
+    colours of one legend under the title. A velocity or acceleration whose peak is below
+    ZOOM_BELOW of its limit is drawn on an axis zoomed to the data (the limit lines are then
+    off scale); each of their subplot titles gives the peak as a percentage of the limit.
 
     Args:
         t: (N,) times (s), N >= 2, increasing (may be non-uniform).
@@ -170,9 +262,10 @@ def plot_joints(t: np.ndarray, q: np.ndarray, names: list[str], lower: np.ndarra
         ("acceleration", d(qdd), None if amax_v is None else -d(amax_v),
          None if amax_v is None else d(amax_v), "acceleration (deg/s$^2$)"),
     ]
+    grid = _JointGrid(t, n, names, segments)
     paths = []
     for kind, y, lo, hi, ylabel in jobs:
-        fig = _joint_figure(t, y, names, lo, hi, ylabel, f"{title}: joint {kind}", segments)
+        fig = grid.show(t, y, lo, hi, ylabel, f"{title}: joint {kind}", zoom=kind != "displacement")
         paths.append(_save(fig, out_dir / f"{prefix}_{kind}.png"))
     return paths
 
@@ -192,7 +285,15 @@ def plot_tool_paths(paths: dict[str, np.ndarray], out_path: pathlib.Path | str, 
     Returns:
         ``out_path``.
     """
-    fig = Figure(figsize=(7.5, 6.5), layout="constrained")
+    fig = tool_paths_figure(paths, title, scale=scale)
+    return _save(fig, pathlib.Path(out_path))
+
+
+def tool_paths_figure(paths: dict[str, np.ndarray], title: str, *,
+                      scale: float = 1000.0) -> Figure:
+    """The figure of :func:`plot_tool_paths` (same arguments, without the path)."""
+    fig = Figure(figsize=(7.5, 6.5))
+    fig.subplots_adjust(left=0.0, right=0.95, bottom=0.02, top=0.95)
     ax = fig.add_subplot(projection="3d")
     allp = []
     for k, (name, p) in enumerate(paths.items()):
@@ -219,7 +320,7 @@ def plot_tool_paths(paths: dict[str, np.ndarray], out_path: pathlib.Path | str, 
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
     ax.set_title(title)
-    return _save(fig, pathlib.Path(out_path))
+    return fig
 
 
 def plot_series(t: np.ndarray, series: dict[str, np.ndarray], out_path: pathlib.Path | str,
@@ -236,11 +337,42 @@ def plot_series(t: np.ndarray, series: dict[str, np.ndarray], out_path: pathlib.
             warning if nothing is positive).
         limit: a limit drawn as one dashed red line at ``+limit`` (same unit), optional.
 
+    Lines break across gaps in ``t`` (:func:`break_at_gaps`): where nothing was sampled,
+    e.g. between two welds, nothing is drawn.
+
     Returns:
         ``out_path``.
     """
+    fig = series_figure(t, series, ylabel, title, logy=logy, limit=limit)
+    return _save(fig, pathlib.Path(out_path))
+
+
+#: a time step longer than this many times the median step is a gap (nothing sampled there,
+#: e.g. the air move between two welds): the series' lines break across it
+GAP_FACTOR = 5.0
+
+
+def break_at_gaps(t: np.ndarray, *ys: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``t`` (N,) and each of ``ys`` (N,) with a NaN row inserted after every time step longer
+    than GAP_FACTOR x the median step, so a line drawn through them breaks there instead of
+    bridging the gap; unchanged with fewer than 3 samples or no gap."""
     t = np.asarray(t, dtype=float).reshape(-1)
-    fig = Figure(figsize=(8.0, 4.0), layout="constrained")
+    if t.size < 3:
+        return (t, *ys)
+    dt = np.diff(t)
+    gaps = np.flatnonzero(dt > GAP_FACTOR * float(np.median(dt)))
+    if gaps.size == 0:
+        return (t, *ys)
+    out_t = np.insert(t, gaps + 1, np.nan)
+    return (out_t, *(np.insert(np.asarray(y, dtype=float), gaps + 1, np.nan) for y in ys))
+
+
+def series_figure(t: np.ndarray, series: dict[str, np.ndarray], ylabel: str, title: str,
+                  logy: bool = False, limit: float | None = None) -> Figure:
+    """The figure of :func:`plot_series` (same arguments, without the path)."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    fig = Figure(figsize=(8.0, 4.0))
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.12, top=0.92)
     ax = fig.add_subplot()
     any_pos = False
     for k, (name, y) in enumerate(series.items()):
@@ -248,7 +380,8 @@ def plot_series(t: np.ndarray, series: dict[str, np.ndarray], out_path: pathlib.
         if y.shape != t.shape:
             raise InputError(f"series {name!r} has shape {y.shape}, expected {t.shape}")
         any_pos |= bool(np.any(np.isfinite(y) & (y > 0)))
-        ax.plot(t, y, linewidth=1.2, label=str(name),
+        tb, yb = break_at_gaps(t, y)
+        ax.plot(tb, yb, linewidth=1.2, label=str(name),
                 color=_SEGMENT_COLOURS[k % len(_SEGMENT_COLOURS)])
     if limit is not None and math.isfinite(limit) and not (logy and limit <= 0):
         ax.axhline(limit, label=f"limit {limit:g}", **_LIMIT_STYLE)
@@ -264,4 +397,4 @@ def plot_series(t: np.ndarray, series: dict[str, np.ndarray], out_path: pathlib.
     ax.grid(True, which="both", alpha=0.3)
     if series or limit is not None:
         ax.legend(fontsize=8)
-    return _save(fig, pathlib.Path(out_path))
+    return fig

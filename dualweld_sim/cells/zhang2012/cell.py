@@ -95,8 +95,8 @@ class ZhangCell:
         from ...render.plots import plot_series, plot_tool_paths
 
         geo_sim = pd.geo_sim
-        plot_tool_paths({"torch tip (r1)": geo_sim.tip * 1e3,
-                         "work frame u (r2)": geo_sim.T_u[:, :3, 3] * 1e3},
+        plot_tool_paths({"torch tip (r1)": geo_sim.tip,  # m; the plot shows mm
+                         "work frame u (r2)": geo_sim.T_u[:, :3, 3]},
                         out.path("plots/tool_paths.png"), "Tool-end paths in R1 (simulated)")
         tw, dev, _, _ = seam_errors(geo_sim, pd)
         plot_series(tw, {"simulated torch tip to seam": np.maximum(dev * 1e3, 1e-9)},
