@@ -87,11 +87,12 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
 
 
 def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_dir: Path,
-                      choice: OutputChoice) -> dict:
-    """Report a plan that could not be completed: the reach check fails with time and cause;
-    the joints planned up to the failure go to trajectory.csv and, with plots, plots/.
-    Returns the report."""
+                      choice: OutputChoice, remedy_hints: dict | None = None) -> dict:
+    """Report a plan that could not be completed: the reach check fails with time and cause,
+    with the likely remedy (``report.remedy``, the cell's ``remedy_hints``); the joints planned
+    up to the failure go to trajectory.csv and, with plots, plots/. Returns the report."""
     from .checks.check import Check
+    from .report.remedy import remedies, scene_arg
 
     f = plan.failure
     checks = [Check("reach", False, 1.0, 0.0, "failures", f.time,
@@ -103,6 +104,7 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
     metrics["collisions"] = []
     report = build_report(scene.name, checks, metrics, joints.table(),
                           {"failure": f.as_dict()})
+    report["remedies"] = remedies(report, scene_arg(scene.path), remedy_hints)
     with StagedOutput(out_dir) as stage:
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
         if len(plan.t) >= 2:

@@ -23,7 +23,9 @@ from .checks.evaluate import PassData, evaluate
 from .checks.geometry import evaluate_samples, geom_groups, pair_category
 from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
+from .report.remedy import remedies, scene_arg
 from .report.summary import build_report
+from .report.weld_summary import weld_summary
 from .sim.simulate import joint_qpos_index, simulate
 
 log = logging.getLogger(__name__)
@@ -106,7 +108,8 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
     timings["plan_s"] = time.perf_counter() - t0
     if plan.failure is not None:
         say(f"planning failed at {plan.failure.time:.2f} s: {plan.failure.detail}")
-        report = write_failed_plan(scene, cm.spec, plan, joints, out_dir, choice)
+        report = write_failed_plan(scene, cm.spec, plan, joints, out_dir, choice,
+                                   getattr(kind, "remedy_hints", {}))  # report.remedy
         return RunResult(report=report, out_dir=out_dir, timings=timings)
     say(f"planned {plan.t[-1]:.1f} s of motion ({len(plan.t)} samples) in "
         f"{timings['plan_s']:.2f} s")
@@ -122,7 +125,9 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
     timings["check_s"] = time.perf_counter() - t0
     extra = {"segments": [{"name": s.name, "t0": s.t0, "t1": s.t1, "welding": s.welding}
                           for s in plan.segments], **analysis.sections}
-    report = build_report(scene.name, checks, metrics, joints.table(), extra)
+    report = build_report(scene.name, checks, metrics, joints.table(),
+                          {"weld": weld_summary(plan), **extra})
+    report["remedies"] = remedies(report, scene_arg(scene.path), getattr(kind, "remedy_hints", {}))
     rec = RunRecord(scene=scene, kind=kind, spec=cm.spec, model=cm.model, joints=joints,
                     plan=plan, q_sim=q_sim, qpos_sim=sim.qpos, pd=pd, checks=checks,
                     report=report, analysis=analysis, timings=timings)

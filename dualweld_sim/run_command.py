@@ -37,6 +37,10 @@ def run(args: argparse.Namespace) -> int:
                        junit=Path(args.junit) if args.junit else None,
                        progress=True, plots=False if args.no_plots else None)
     rep = res.report
+    for w in rep.get("weld", {}).get("warnings", []):
+        sys.stderr.write(f"warning: {w}\n")
+    for line in rep.get("remedies", []):
+        sys.stderr.write(f"likely remedy: {line}\n")
     m = rep["metrics"]
     if "failure" in rep:
         f = rep["failure"]

@@ -33,10 +33,24 @@ def describe(sc) -> dict:
 
     kind = cells.get(sc.cell)
     models = [str(resources.model_file(rel)) for rel in kind.model_files(sc)]  # exit 2 if gone
-    return {"scene": sc.name, "cell": kind.name, "file": sc.path.name, **kind.describe(sc),
-            "models": models,
-            "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
-                       "fps": sc.output.fps, "plots": sc.output.plots}}
+    d = {"scene": sc.name, "cell": kind.name, "file": sc.path.name, **kind.describe(sc),
+         "models": models,
+         "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
+                    "fps": sc.output.fps, "plots": sc.output.plots}}
+    d["warnings"] = warnings(d)
+    return d
+
+
+def warnings(d: dict) -> list[str]:
+    """What is valid but unlike a weld: a weld speed outside what arc welding uses
+    (``report.weld_summary.ARC_WELD_SPEED_MM_S``; the cells' ``seam.speed_mm_s``)."""
+    from .report.weld_summary import speed_warning
+
+    seam = d.get("seam", {})
+    speed = seam.get("speed_mm_s") if isinstance(seam, dict) else None
+    w = None if speed is None else speed_warning(float(speed),
+                                                 seam.get("max_speed_mm_s"))
+    return [w] if w else []
 
 
 def _text(d: dict, indent: str = "") -> list[str]:
@@ -69,8 +83,11 @@ def check(args: argparse.Namespace) -> int:
     from . import scene
 
     d = describe(scene.load(args.scene))
+    for w in d["warnings"]:
+        sys.stderr.write(f"{args.scene}: warning: {w}\n")
     if args.json:
         sys.stdout.write(json.dumps(d, indent=2) + "\n")
     else:
-        sys.stdout.write(f"{args.scene}: valid\n" + "\n".join(_text(d)) + "\n")
+        verdict = "valid" if not d["warnings"] else f"valid, {len(d['warnings'])} warning(s)"
+        sys.stdout.write(f"{args.scene}: {verdict}\n" + "\n".join(_text(d)) + "\n")
     return 0

@@ -76,6 +76,28 @@ def test_outputs_replay_in_plain_mujoco(seam2_out):
         assert n_world[2] > np.cos(np.deg2rad(0.01))                  # downhand
 
 
+def test_seam2_report_leads_with_speed_length_and_torch_angles(seam2_out):
+    """report.md opens with what an engineer asks first; the seam length is the scene's arcs
+    (scene check's lengths, computed apart from the plan) and the speed its 16 mm/s."""
+    from dualweld_sim import scene as scene_mod
+    from dualweld_sim.scene_command import describe
+
+    _, out = seam2_out
+    rep = json.loads((out / "report.json").read_text())
+    arcs = describe(scene_mod.load(None))["seam"]["arcs"]
+    w = rep["weld"]
+    assert w["seam_length_mm"] == pytest.approx(sum(a["length_mm"] for a in arcs), rel=2e-3)
+    assert w["speed_mm_s"]["median"] == pytest.approx(16.0, rel=1e-3)
+    assert w["speed_mm_s"]["max"] == pytest.approx(16.0, rel=1e-2)
+    assert w["torch_deg"]["from_normal"] == pytest.approx(0.0, abs=1e-6) and not w["warnings"]
+    md = (out / "report.md").read_text()
+    head = md.split("## Checks")[0]
+    assert "weld speed: 16 mm/s" in head and "seam length welded:" in head
+    assert "torch axis: 0.0 deg from the seam normal" in head
+    assert "Table-1" not in md and "rated joint speed" in md
+    assert rep["remedies"] == []
+
+
 def test_r2_too_close_fails_with_exit_1_and_names_the_geoms(tmp_path, capsys):
     code = main(["run", str(HERE / "scenes" / "r2_too_close.toml"), "--out", str(tmp_path),
                  "--no-video"])
@@ -84,7 +106,14 @@ def test_r2_too_close_fails_with_exit_1_and_names_the_geoms(tmp_path, capsys):
     assert "collisions" in rep["failed_checks"]
     geoms = {g for c in rep["metrics"]["collisions"] for g in c["geoms"]}
     assert any(g.startswith("body:r2/") or g.startswith("r2/") for g in geoms)
-    assert "FAILED" in capsys.readouterr().out
+    cap = capsys.readouterr()
+    assert "FAILED" in cap.out
+    # the likely remedy (a collision in the start pose: search a placement), named in the
+    # report and on stderr with the command to run
+    assert "start pose" in rep["remedies"][0] and "scripts/place_seam.py" in rep["remedies"][0]
+    assert "likely remedy: " + rep["remedies"][0] in cap.err
+    md = (tmp_path / "report.md").read_text()
+    assert md.index("## Likely remedy") < md.index("## Checks")
 
 
 def test_bad_scene_exits_2_without_traceback(tmp_path, capsys):

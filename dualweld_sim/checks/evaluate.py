@@ -97,7 +97,7 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     ratio_vs = np.max(np.abs(qd_sim) / pd.vmax, axis=1)
     ratio_a = np.max(np.abs(qdd_plan) / pd.amax, axis=1)
     checks.append(upper_bound("joint_speed", np.maximum(ratio_v, ratio_vs), t, 1.0, "ratio",
-                              detail="max |qdot| / Table-1 speed, planned and simulated"))
+                              detail="max |qdot| / rated joint speed, planned and simulated"))
     checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
                               detail="max |qddot| / assumed acceleration limit, planned"))
     # at rest at both ends: the mean joint speed over the first and the last sample interval,

@@ -7,6 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from ..checks.check import Check
+from .remedy import remedies_markdown
+from .weld_summary import weld_markdown
 
 
 def _clean(x: Any) -> Any:
@@ -48,7 +50,12 @@ def report_markdown(report: dict, run_info: dict[str, str] | None = None) -> str
     """A human-readable summary of report.json."""
     ok = "PASSED" if report["passed"] else "FAILED"
     lines = [f"# dualweld run: {report['scene']} — {ok}", ""]
+    if "weld" in report:  # what an engineer asks first
+        lines += ["## Weld", "", *weld_markdown(report["weld"]), ""]
+    lines += remedies_markdown(report.get("remedies", []))
     if run_info:
+        if "weld" in report or report.get("remedies"):
+            lines += ["## Run", ""]
         for k, v in run_info.items():
             lines.append(f"- {k}: {v}")
         lines.append("")

@@ -25,6 +25,15 @@ class PositionerCell:
     summary = ("a welding robot and a rotary or tilt-rotate positioner as one redundant chain "
                "(My et al.)")
     tables: Mapping[str, set[str]] = scene_tables.TABLES
+    #: what report.remedy names for a failure (``{scene}``: the scene file)
+    remedy_hints: Mapping[str, str] = {
+        "placement": "the part does not fit the robot's reach or the positioner's turn where "
+                     "it is: change the start ([robots] robot_home_deg, positioner_home_deg), "
+                     "the part's place on the table ([workpiece] part_xyz_mm) or its size "
+                     "([workpiece] / [seam] radius_mm)",
+        "table": "raise the part on the table ([workpiece] part_xyz_mm, its z) or approach "
+                 "from higher ([weld] lift_mm)",
+    }
 
     def accelerations(self, r: SceneReader) -> tuple[int, list[float]]:
         n_p = scene_tables.positioner_axes(r)

@@ -26,6 +26,14 @@ class ZhangCell:
     name = scene_tables.CELL
     summary = "two 6-DOF arms, one holds the torch, one grips the part (Zhang & Ouyang 2012)"
     tables: Mapping[str, set[str]] = scene_tables.TABLES
+    #: what report.remedy names for a failure (``{scene}``: the scene file)
+    remedy_hints: Mapping[str, str] = {
+        "placement": "search a placement of the part with `MUJOCO_GL=egl python "
+                     "scripts/place_seam.py {scene} --budget 150 --verify 3` and paste the "
+                     "[weld] and [workpiece] lines it prints into the scene",
+        "floor": "raise the welding spot ([weld] spot_mm, z) or the robots ([robots] "
+                 "floor_z_mm lower)",
+    }
 
     def accelerations(self, r: SceneReader) -> tuple[int, list[float]]:
         return 6, scene_tables.DEFAULT_ACCEL_DEG_S2
