@@ -29,6 +29,8 @@ class OutputChoice:
     video: bool | None = None
     plots: bool | None = None
     junit: Path | None = None
+    #: the MP4 as a quick preview (render.pass_video: small, 10 frames/s)
+    preview: bool = False
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
 
             t0 = time.perf_counter()
             render_plan_video(stage.path("pass.mp4"), rec.model, plan, rec.qpos_sim,
-                              {c.name for c in rec.checks if not c.passed}, sc.name, sc.output,
-                              progress)
+                              {c.name: c.worst_time_s for c in rec.checks if not c.passed},
+                              sc.name, sc.output, progress, robots=rec.joints.robots(),
+                              preview=choice.preview)
             rec.timings["video_s"] = time.perf_counter() - t0
         run_info = {"scene file": sc.path.name, **rec.analysis.info,
                     **{k: f"{v:.2f}" for k, v in rec.timings.items()}}

@@ -91,11 +91,12 @@ def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, g
 
 
 def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None = None,
-        progress: bool = True, plots: bool | None = None) -> RunResult:
+        progress: bool = True, plots: bool | None = None, preview: bool = False) -> RunResult:
     """Run the scene's pass end to end and write every output into ``out_dir``; ``video`` and
-    ``plots`` override the scene's ``[output]`` (None: as the scene says)."""
+    ``plots`` override the scene's ``[output]`` (None: as the scene says); ``preview`` renders
+    the MP4 small and at 10 frames/s."""
     kind = cells.get(scene.cell)
-    choice = OutputChoice(video=video, plots=plots, junit=junit)
+    choice = OutputChoice(video=video, plots=plots, junit=junit, preview=preview)
     timings: dict[str, float] = {}
     say = _stderr if progress else (lambda m: None)
     t0 = time.perf_counter()

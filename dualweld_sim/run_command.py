@@ -1,4 +1,4 @@
-"""``dualweld run [SCENE] [--out DIR] [--no-video] [--no-plots] [--junit FILE]``."""
+"""``dualweld run [SCENE] [--out DIR] [--no-video | --preview] [--no-plots] [--junit FILE]``."""
 from __future__ import annotations
 
 import argparse
@@ -14,6 +14,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("scene", nargs="?", default=None, help="scene TOML file (default: seam 2)")
     p.add_argument("--out", default="out", help="output folder (default: ./out)")
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument("--preview", action="store_true",
+                   help="a quick MP4 for iterating on a scene: 480 pixels wide at 10 frames/s "
+                        "(about a tenth of the render time)")
     p.add_argument("--no-plots", action="store_true",
                    help="skip the plots (about 2 s of a run without video; for sweeps and CI)")
     p.add_argument("--junit", default=None, help="also write the checks as JUnit XML here")
@@ -33,9 +36,15 @@ def run(args: argparse.Namespace) -> int:
 
     sc = scene.load(args.scene)
     _check_output_paths(Path(args.out), Path(args.junit) if args.junit else None)
-    res = pipeline.run(sc, Path(args.out), video=False if args.no_video else None,
+    if args.preview and args.no_video:
+        from .errors import InputError
+
+        raise InputError("--preview renders the MP4 that --no-video skips: give one of them")
+    res = pipeline.run(sc, Path(args.out),
+                       video=False if args.no_video else (True if args.preview else None),
                        junit=Path(args.junit) if args.junit else None,
-                       progress=True, plots=False if args.no_plots else None)
+                       progress=True, plots=False if args.no_plots else None,
+                       preview=args.preview)
     rep = res.report
     for w in rep.get("weld", {}).get("warnings", []):
         sys.stderr.write(f"warning: {w}\n")

@@ -146,17 +146,28 @@ class Overlay:
             on newlines; ``None`` no text in that frame). ``None``: no text at all.
         ok: per-frame status: text and stripe green when True, red when False. ``None``:
             neutral text, no status.
+        labels: (text, body name) pairs: each text drawn on the frame where the body's origin
+            appears (e.g. "R1" on a robot's shoulder), following it; ``None`` or empty: none.
+        badge: per-frame text of a highlighted badge at the top right (e.g. "ARC ON"), or
+            None in frames without it. ``None``: no badge.
     Both are kept normalised: ``lines`` a tuple of line tuples, ``ok`` a tuple of bools.
     """
 
     lines: Sequence[OverlayEntry] | None = None
     ok: Sequence[bool] | None = None
+    labels: Sequence[tuple[str, str]] | None = None
+    badge: Sequence[str | None] | None = None
 
     def __post_init__(self) -> None:
         if self.lines is not None:
             object.__setattr__(self, "lines", tuple(_lines(e) for e in self.lines))
         if self.ok is not None:
             object.__setattr__(self, "ok", tuple(bool(x) for x in self.ok))
+        object.__setattr__(self, "labels", tuple((str(a), str(b)) for a, b in
+                                                 (self.labels or ())))
+        if self.badge is not None:
+            object.__setattr__(self, "badge", tuple(None if b is None else str(b)
+                                                    for b in self.badge))
 
     def checked(self, nframes: int) -> Overlay:
         """This overlay if it has an entry for each of ``nframes`` frames; InputError otherwise."""
@@ -164,7 +175,23 @@ class Overlay:
             raise InputError(f"overlay has {len(self.lines)} entries for {nframes} frames")
         if self.ok is not None and len(self.ok) != nframes:
             raise InputError(f"overlay_ok has {len(self.ok)} entries for {nframes} frames")
+        if self.badge is not None and len(self.badge) != nframes:
+            raise InputError(f"overlay badge has {len(self.badge)} entries for {nframes} frames")
         return self
+
+    def label_bodies(self, model: mujoco.MjModel) -> list[tuple[str, int]]:
+        """The labels as (text, body id) in ``model``; InputError naming an unknown body."""
+        out = []
+        for text, body in self.labels:
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+            if bid < 0:
+                raise InputError(f"overlay label {text!r}: body {body!r} is not in the model")
+            out.append((text, bid))
+        return out
+
+    def badge_of(self, i: int) -> str | None:
+        """The badge text of frame ``i`` (None: no badge)."""
+        return None if self.badge is None else self.badge[i]
 
     def frame(self, i: int) -> tuple[tuple[str, ...], bool | None]:
         """The text lines and status of frame ``i``."""

@@ -392,6 +392,74 @@ class _Overlay:
             draw.text((tx, self.pad + i * self.line_h), text, font=self.font, fill=colour)
         region[:] = np.asarray(img)
 
+    def draw_labels(self, frame: np.ndarray, labels: list[tuple[str, float, float]]) -> None:
+        """Draw each (text, x, y) centred on pixel (x, y) of ``frame`` in place, in a dark
+        box; labels off the frame or at NaN are skipped."""
+        from PIL import Image, ImageDraw
+
+        h, w = frame.shape[:2]
+        for text, x, y in labels:
+            if not (np.isfinite(x) and np.isfinite(y)):
+                continue
+            tw = self.font.getbbox(text)[2]
+            x0, y0 = int(x - tw / 2 - self.pad), int(y - self.line_h / 2 - self.pad / 2)
+            x1, y1 = x0 + tw + 2 * self.pad, y0 + self.line_h + self.pad
+            if x0 < 0 or y0 < 0 or x1 > w or y1 > h:
+                continue
+            region = frame[y0:y1, x0:x1]
+            region[:] = (region.astype(np.float32) * (1.0 - self.alpha)).astype(np.uint8)
+            img = Image.fromarray(np.ascontiguousarray(region))
+            ImageDraw.Draw(img).text((self.pad, self.pad // 2), text, font=self.font,
+                                     fill=NEUTRAL_RGB)
+            region[:] = np.asarray(img)
+
+    def draw_badge(self, frame: np.ndarray, text: str) -> None:
+        """A filled badge with ``text`` at the top right of ``frame`` (in place)."""
+        from PIL import Image, ImageDraw
+
+        h, w = frame.shape[:2]
+        tw = self.font.getbbox(text)[2]
+        x1, y0 = w - self.margin, self.margin
+        x0, y1 = max(0, x1 - tw - 2 * self.pad), min(h, y0 + self.line_h + self.pad)
+        region = frame[y0:y1, x0:x1]
+        region[:] = BADGE_RGB
+        img = Image.fromarray(np.ascontiguousarray(region))
+        ImageDraw.Draw(img).text((self.pad, self.pad // 2), text, font=self.font,
+                                 fill=BADGE_TEXT_RGB)
+        region[:] = np.asarray(img)
+
+
+def project(cam: mujoco.MjvGLCamera, points: np.ndarray, width: int,
+            height: int) -> np.ndarray:
+    """Pixel coordinates (M, 2) (x right, y down, from the top left) of world points
+    (M, 3, m) in a ``width`` x ``height`` frame of the scene camera ``cam``
+    (``renderer.scene.camera[0]`` after ``update_scene``); NaN for points behind it."""
+    pos = np.asarray(cam.pos, dtype=float)
+    fwd = np.asarray(cam.forward, dtype=float)
+    up = np.asarray(cam.up, dtype=float)
+    right = np.cross(fwd, up)
+    d = np.atleast_2d(np.asarray(points, dtype=float)) - pos
+    z = d @ fwd
+    x, y = d @ right, d @ up
+    half_h = 0.5 * (cam.frustum_top - cam.frustum_bottom)
+    half_w = half_h * width / height
+    mid_y = 0.5 * (cam.frustum_top + cam.frustum_bottom)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if cam.orthographic:
+            sx, sy = x, y
+        else:
+            sx, sy = x * cam.frustum_near / z, y * cam.frustum_near / z
+        px = 0.5 * width * (1.0 + (sx - cam.frustum_center) / half_w)
+        py = 0.5 * height * (1.0 - (sy - mid_y) / half_h)
+    out = np.stack([px, py], axis=1)
+    out[z <= 0] = np.nan
+    return out
+
+
+#: the arc-on badge's colours (RGB): text on a filled box
+BADGE_RGB = (255, 150, 40)
+BADGE_TEXT_RGB = (20, 20, 20)
+
 
 #: what the drawn bead may deviate from its points, in pixels of the frame: each capsule costs
 #: ~0.2 ms to draw on the CPU (Mesa llvmpipe), so no finer than the picture shows
@@ -543,6 +611,7 @@ class _FramePainter:
         self.settings, self.bead, self.overlay = settings, bead, overlay
         self.data = mujoco.MjData(model)
         self.text = None if overlay is None else _Overlay(settings.height, settings.font_scale)
+        self.labels = [] if overlay is None else overlay.label_bodies(model)
         self.image = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
 
     def fit_bead(self, qpos: np.ndarray) -> None:
@@ -569,7 +638,16 @@ class _FramePainter:
             self.bead.add_to_scene(self.data, self.renderer.scene, i, self.settings.height)
         self.renderer.render(out=self.image)
         if self.text is not None:
+            if self.labels:
+                at = project(self.renderer.scene.camera[0],
+                             self.data.xpos[[b for _, b in self.labels]],
+                             self.settings.width, self.settings.height)
+                self.text.draw_labels(self.image, [(t, float(x), float(y)) for (t, _), (x, y)
+                                                   in zip(self.labels, at)])
             self.text.draw(self.image, *self.overlay.frame(i))
+            badge = self.overlay.badge_of(i)
+            if badge:
+                self.text.draw_badge(self.image, badge)
         return self.image
 
 

@@ -546,10 +546,12 @@ def _add_world(spec: mujoco.MjSpec, cell: ZhangCellSpec) -> None:
         eye = spot + 1.4 * np.array([np.cos(az) * np.cos(e), np.sin(az) * np.cos(e), np.sin(e)])
         world.add_camera(name="weld_cam", pos=eye, quat=_look_at(eye, spot), fovy=40.0)
     else:
-        eye = target + 1.6 * side + np.array([0, 0, 0.7])
+        # level with the pipe, a little further out and narrower than a 40 deg view from
+        # 0.4 m higher: the pedestals and the floor in front (a quarter of the frame) drop out
+        eye = target + 1.85 * side + np.array([0, 0, 0.55])
         world.add_camera(name="weld_cam", pos=eye, quat=_look_at(eye, target),
                          mode=mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODYCOM, targetbody="pipe",
-                         fovy=40.0)
+                         fovy=36.0)
     eye = mid + 4.5 * side + np.array([0, 0, 2.5])
     look = np.array([mid[0], mid[1], cell.floor_z + 1.0])
     world.add_camera(name="overview", pos=eye, quat=_look_at(eye, look), fovy=50.0)
