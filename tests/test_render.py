@@ -348,3 +348,103 @@ def test_plots_write_pngs(tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(x.name for x in tmp_path.iterdir()) == sorted(
         [p.name for p in paths] + ["paths.png", "err.png"])
+
+
+# --------------------------------------------------------------------------------------------
+# the pass overlay: status at the time, arc and speed, robot labels; the preview size
+
+
+def test_overlay_status_is_what_has_failed_by_then():
+    from dualweld_sim.render.pass_video import status_lines
+
+    times = np.array([0.0, 1.0, 4.99, 5.0, 9.0, 20.0])
+    got = status_lines(times, {"collisions": 5.0, "joint_speed": 9.0})
+    assert [ok for _, ok in got] == [True, True, True, False, False, False]
+    assert got[0][0] == "checks: all passing so far"
+    assert got[3][0] == "failing so far: collisions (5.0 s)"
+    assert got[5][0] == "failing so far: collisions (5.0 s), joint_speed (9.0 s)"
+    # no worst time: failing from the start
+    assert not status_lines(np.array([0.0]), {"mujoco_warnings": None})[0][1]
+    assert all(ok for _, ok in status_lines(times, {}))
+
+
+def test_weld_speed_at_each_sample():
+    from types import SimpleNamespace
+
+    from dualweld_sim.render.pass_video import weld_speed_at
+
+    # 0.01 s samples; welding 0.5..1.5 s at 16 mm/s and 3..3.5 s at 8 mm/s
+    t = np.round(np.arange(0.0, 4.0, 0.01), 10)
+    w = np.full(t.size, -1)
+    a, b = (t >= 0.5) & (t <= 1.5), (t >= 3.0) & (t <= 3.5)
+    w[a] = np.arange(a.sum())
+    w[b] = a.sum() + np.arange(b.sum())
+    s1 = 0.016 * (t[a] - 0.5)
+    s2 = 0.008 * (t[b] - 3.0)
+    p = np.r_[np.c_[s1, 0 * s1, 0 * s1], np.c_[0.1 + 0 * s2, s2, 0 * s2]]
+    plan = SimpleNamespace(weld_index=w, seam_p=p, seam_time=np.r_[t[a], t[b]])
+    v = weld_speed_at(plan)
+    np.testing.assert_allclose(v[a], 0.016, rtol=1e-6)
+    np.testing.assert_allclose(v[b], 0.008, rtol=1e-6)
+    assert np.all(v[w < 0] == 0.0)
+
+
+PROJECT_XML = """
+<mujoco>
+  <visual><global offwidth="160" offheight="120"/><headlight ambient="1 1 1"/></visual>
+  <worldbody>
+    <camera name="weld_cam" pos="0.3 -0.9 0.7" xyaxes="1 0 0 0 0.6 0.8"/>
+    <geom type="sphere" pos="0.45 0.1 0.2" size="0.03" rgba="1 0 0 1"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_project_lands_on_the_rendered_point():
+    """video.project (used for the robot labels) against MuJoCo's own rendering: a red
+    sphere's pixel centroid."""
+    from dualweld_sim.render.video import _pose, project
+
+    m = mujoco.MjModel.from_xml_string(PROJECT_XML)
+    d = mujoco.MjData(m)
+    r = make_renderer(m, SMALL)
+    try:
+        _pose(m, d, d.qpos)
+        r.update_scene(d, camera="weld_cam")
+        img = r.render().astype(int)
+        cam = mujoco.mjv_averageCamera(r.scene.camera[0], r.scene.camera[1])
+        px = project(cam, np.array([[0.45, 0.1, 0.2]]), W, H)[0]
+    finally:
+        r.close()
+    red = (img[..., 0] > 120) & (img[..., 1] < 60) & (img[..., 2] < 60)
+    ys, xs = np.nonzero(red)
+    assert red.sum() > 5
+    assert abs(xs.mean() + 0.5 - px[0]) < 1.0 and abs(ys.mean() + 0.5 - px[1]) < 1.0
+
+
+def test_robot_labels_and_badge_are_drawn(model, tmp_path):
+    """A label on a body and the ARC ON badge change the frame where they are drawn."""
+    t, q = _traj(model, 2)
+    base = render_pass(model, Frames(t, q), tmp_path / "a.mp4", settings=SMALL,
+                       overlay=Overlay([None, None]))
+    assert base.frames == 2
+    render_pass(model, Frames(t, q), tmp_path / "b.mp4", settings=SMALL,
+                overlay=Overlay([None, None], labels=[("R1", "link2")],
+                                badge=[None, "ARC ON"]))
+    a, b = _read(tmp_path / "a.mp4"), _read(tmp_path / "b.mp4")
+    diff = [np.abs(x.astype(int) - y.astype(int)).max(axis=2) > 60 for x, y in zip(a, b)]
+    top_right = (slice(0, H // 5), slice(W // 2, W))
+    assert not diff[0][top_right].any() and diff[1][top_right].any()  # the badge, frame 2
+    assert diff[0].any()  # the label, frame 1
+    with pytest.raises(InputError, match="nope"):
+        render_pass(model, Frames(t, q), tmp_path / "c.mp4", settings=SMALL,
+                    overlay=Overlay([None, None], labels=[("R9", "nope")]))
+
+
+def test_preview_size():
+    from dualweld_sim.render.pass_video import video_size
+
+    assert video_size(960, 540, 30, False) == (960, 540, 30)
+    assert video_size(960, 540, 30, True) == (480, 270, 10)
+    assert video_size(1280, 720, 24, True) == (480, 270, 10)
+    assert video_size(320, 180, 5, True) == (320, 180, 5)

@@ -76,6 +76,16 @@ def robot_labels(model: mujoco.MjModel, robots: Sequence[str]) -> list[tuple[str
     return out
 
 
+def video_size(width: int, height: int, fps: int, preview: bool) -> tuple[int, int, int]:
+    """(width, height, fps) of the MP4: the scene's, or for a preview scaled down to at most
+    PREVIEW_WIDTH pixels wide (even sizes, the aspect kept) at most PREVIEW_FPS frames/s."""
+    if not preview:
+        return width, height, fps
+    scale = min(PREVIEW_WIDTH / width, 1.0)
+    return (max(2, int(round(width * scale / 2)) * 2), max(2, int(round(height * scale / 2)) * 2),
+            min(fps, PREVIEW_FPS))
+
+
 def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: np.ndarray,
                       failing: Mapping[str, float | None], scene_name: str, output,
                       progress: bool, robots: Sequence[str] = (),
@@ -89,12 +99,7 @@ def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: n
     from .pass_inputs import BeadPath, Frames, Overlay
     from .video import VideoSettings, default_progress, render_pass
 
-    fps, width, height = output.fps, output.width, output.height
-    if preview:
-        fps = min(fps, PREVIEW_FPS)
-        scale = min(PREVIEW_WIDTH / width, 1.0)
-        width, height = (max(2, int(round(width * scale / 2)) * 2),
-                         max(2, int(round(height * scale / 2)) * 2))
+    width, height, fps = video_size(output.width, output.height, output.fps, preview)
     times = np.arange(0.0, plan.t[-1] + 1e-9, 1.0 / fps)
     rows = np.clip(np.searchsorted(plan.t, times), 0, len(plan.t) - 1)
     # bead: seam points laid so far (welding samples up to this time)

@@ -432,8 +432,9 @@ class _Overlay:
 def project(cam: mujoco.MjvGLCamera, points: np.ndarray, width: int,
             height: int) -> np.ndarray:
     """Pixel coordinates (M, 2) (x right, y down, from the top left) of world points
-    (M, 3, m) in a ``width`` x ``height`` frame of the scene camera ``cam``
-    (``renderer.scene.camera[0]`` after ``update_scene``); NaN for points behind it."""
+    (M, 3, m) in a ``width`` x ``height`` frame of the scene camera ``cam`` (a mono frame is
+    drawn from the average of ``renderer.scene.camera[0]`` and ``[1]``, the two eyes,
+    ``mujoco.mjv_averageCamera``); NaN for points behind it."""
     pos = np.asarray(cam.pos, dtype=float)
     fwd = np.asarray(cam.forward, dtype=float)
     up = np.asarray(cam.up, dtype=float)
@@ -639,7 +640,8 @@ class _FramePainter:
         self.renderer.render(out=self.image)
         if self.text is not None:
             if self.labels:
-                at = project(self.renderer.scene.camera[0],
+                cams = self.renderer.scene.camera
+                at = project(mujoco.mjv_averageCamera(cams[0], cams[1]),
                              self.data.xpos[[b for _, b in self.labels]],
                              self.settings.width, self.settings.height)
                 self.text.draw_labels(self.image, [(t, float(x), float(y)) for (t, _), (x, y)
