@@ -176,12 +176,90 @@ def read_geometry_seam(r: SceneReader, se: dict[str, Any], kind: str, n: int
 def resolve_geometry_seam(r: SceneReader, read: GeometrySeamRead, parts: MeshPartsSpec
                           ) -> SceneSeam:
     """Build the seam from the loaded parts (seams/from_scene.py); geometry that gives no seam
-    is refused naming the key most likely to fix it."""
+    is refused naming the key most likely to fix it, and so is a saddle off its meshes
+    (:func:`check_saddle_on_parts`)."""
     from ..seams.from_scene import build_seam
 
+    if read.spec.type == "saddle":
+        check_saddle_on_parts(r, read.spec.params, parts)
     try:
         return build_seam(read.spec, parts, list(parts.meshes))
     except InputError as exc:
         msg = str(exc)
         key = "start_near_mm" if "start_near_mm" in msg else read.failure_key
         raise r.fail("seam", f"{read.spec.type}: {msg}", key) from None
+
+
+#: how far (m) the analytic saddle may lie from the part meshes' surfaces: the chord sag of a
+#: tessellated pipe (0.05 mm for 150 mm on 128 sides) and the modelling tolerance, far below
+#: the torch standoff a wrong radius costs
+SADDLE_ON_MESH_TOL = 1.0e-3
+
+
+def _circle_fit(uv: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre (2,) and radius of the circle through points (K, 2) (algebraic least squares,
+    u^2 + v^2 + D u + E v + F = 0; the radius the median distance from that centre)."""
+    A = np.c_[uv, np.ones(len(uv))]
+    sol, *_ = np.linalg.lstsq(A, -(uv ** 2).sum(axis=1), rcond=None)
+    centre = -0.5 * sol[:2]
+    return centre, float(np.median(np.linalg.norm(uv - centre, axis=1)))
+
+
+def check_saddle_on_parts(r: SceneReader, prm: dict[str, Any], parts: MeshPartsSpec,
+                          samples: int = 180) -> None:
+    """Refuse a saddle ([seam] main/branch radius, offset, angle) that does not lie on the
+    surfaces of the workpiece's first two parts, the main pipe and the branch, as the helix
+    must lie on its tube: ``samples`` seam points against each mesh surface (trimesh's
+    nearest point). The message says which dimension disagrees: the radius each mesh
+    measures (a circle fitted to its vertices across the saddle's main or branch axis; the
+    branch's centre also measures the branch offset), or, when they agree, the branch angle or
+    the placement. No check with fewer than two parts."""
+    from ..seams.saddle import SaddleSeam
+
+    meshes = list(parts.meshes)
+    if len(meshes) < 2:
+        return
+    T = np.asarray(parts.T_u_part, dtype=float)
+    seam = SaddleSeam(prm["main_radius"], prm["branch_radius"],
+                      branch_axis_offset=prm.get("branch_offset", 0.0),
+                      branch_angle=prm.get("branch_angle", np.pi / 2), pose=T)
+    th = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    p_u = seam.point(th)
+    b = seam.branch_angle
+    e = branch_offset = seam.branch_axis_offset
+    worst = []
+    for k, (name, key, true_r) in enumerate((("main", "main_radius_mm", seam.main_radius),
+                                             ("branch", "branch_radius_mm",
+                                              seam.branch_radius))):
+        _, dist, _ = meshes[k].nearest.on_surface(p_u)
+        q = (np.asarray(meshes[k].vertices) - T[:3, 3]) @ T[:3, :3]  # in the part (tee) frame
+        if k == 0:  # the main pipe: a circle across the part frame's x axis
+            centre, radius = _circle_fit(q[:, 1:3])
+        else:       # the branch: a circle across its axis (cos b, 0, sin b)
+            centre, radius = _circle_fit(np.c_[q @ np.array([np.sin(b), 0.0, -np.cos(b)]),
+                                               q[:, 1]])
+            branch_offset = float(centre[1])
+        worst.append((float(dist.max()), name, key, true_r, radius, k))
+    off = [w for w in worst if w[0] > SADDLE_ON_MESH_TOL]
+    if not off:
+        return
+    files = [f.name for f in parts.parts]
+    dist, name, key, _, _, k = max(off)
+    if abs(branch_offset - e) > SADDLE_ON_MESH_TOL:
+        raise r.fail("seam", f"saddle branch_offset_mm = {e * 1e3:g} disagrees with the branch "
+                     f"mesh ([workpiece] parts[1], {files[1]}), whose axis measures "
+                     f"{round(branch_offset * 1e3, 1) + 0.0:.1f} mm off the main pipe's: the seam lies up to "
+                     f"{dist * 1e3:.1f} mm off the {name} mesh; set "
+                     f"branch_offset_mm = {round(branch_offset * 1e3, 1) + 0.0:.1f}", "branch_offset_mm")
+    bad_r = [w for w in off if abs(w[4] - w[3]) > SADDLE_ON_MESH_TOL]
+    if bad_r:
+        dist, name, key, true_r, radius, k = max(bad_r, key=lambda w: abs(w[4] - w[3]))
+        raise r.fail("seam", f"saddle {key} = {true_r * 1e3:g} disagrees with the {name} "
+                     f"mesh ([workpiece] parts[{k}], {files[k]}), whose radius "
+                     f"measures {radius * 1e3:.1f} mm: the seam lies up to {dist * 1e3:.1f} mm "
+                     "off its surface (the torch would run into the part); set "
+                     f"{key} = {radius * 1e3:.1f} or use the matching mesh", key)
+    raise r.fail("seam", f"the saddle lies up to {dist * 1e3:.1f} mm off the {name} mesh "
+                 f"([workpiece] parts[{k}], {files[k]}) although both radii and the branch "
+                 "offset match it: the branch's angle disagrees (branch_angle_deg) or the "
+                 "meshes are placed otherwise (part_xyz_mm, part_rpy_deg)", "branch_angle_deg")

@@ -18,7 +18,8 @@ from ... import robots
 from ...robots.fdv8 import POSITIONERS
 from ...scenefile.envelope import Envelope
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
-                                   read_geometry_seam, read_mesh_parts, resolve_mesh_parts)
+                                   check_saddle_on_parts, read_geometry_seam, read_mesh_parts,
+                                   resolve_mesh_parts)
 from ...scenefile.reader import SceneReader, check_type_keys
 from ...seams.from_scene import MeshPartsSpec
 
@@ -181,6 +182,8 @@ def resolve(rd: PositionerRead) -> PositionerScene:
         return sc
     parts = resolve_mesh_parts(rd.source, sc.parts)
     seam = sc.seam
+    if seam is not None and seam.kind == "saddle":  # on the meshes, as the helix on its tube
+        check_saddle_on_parts(rd.source, sc.seam_read.spec.params, parts)
     start_near = sc.seam_read.spec.start_near if sc.seam_read is not None else None
     if seam is not None and seam.kind == "saddle" and start_near is not None:
         seam = dataclasses.replace(seam, start=_nearest_theta(seam, start_near))
