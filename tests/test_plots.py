@@ -235,6 +235,19 @@ def test_segment_names_are_whole_apart_and_inside_the_figure(saved, tmp_path):
                 assert not ext.overlaps(oext), (txt, o)
 
 
+def test_a_one_joint_figure_keeps_its_title_and_names_inside(saved, tmp_path):
+    t, a, w, q, qd, qdd, segs = _joint_case()
+    plots.plot_joints(t, q[:, :1], ["positioner/joint1"], [-np.pi], [np.pi], [2.0], tmp_path,
+                      "positioner", "positioner (positioner rotation), planned", amax=[50.0],
+                      segments=segs)
+    for name in ("positioner_displacement.png", "positioner_acceleration.png"):
+        snap = saved[name]
+        box = snap["bbox"]
+        for txt, ext in snap["labels"] + [(t_, e) for t_, e, _ in snap["texts"]
+                                          if t_ in {s for s, _, _ in segs}]:
+            assert box.x0 <= ext.x0 and ext.x1 <= box.x1 + 0.5, txt
+
+
 def test_positioner_plots_units(saved, tmp_path):
     """The robot + positioner cell: the desired path in mm (m inside), the path error in m,
     the downhand deviation in degrees (rad inside)."""

@@ -191,7 +191,9 @@ class _JointGrid:
             # y given: no automatic title placement (nothing is drawn above the axes)
             ax.set_title(name, fontsize=9, y=1.0)
             ax.set_ylabel(ylabel, fontsize=8)
-        self.fig.suptitle(title, fontsize=11, y=1.0 - 0.12 / self.fig.get_figheight())
+        # small enough to fit the width (a one-joint figure is 4 in wide): ~0.55 em a character
+        size = min(11.0, 0.95 * self.fig.get_figwidth() * 72.0 / (0.55 * max(len(title), 1)))
+        self.fig.suptitle(title, fontsize=size, y=1.0 - 0.12 / self.fig.get_figheight())
         return self.fig
 
 

@@ -93,6 +93,7 @@ def weld_markdown(weld: dict) -> list[str]:
     lines.append(f"- seam length welded: {weld['seam_length_mm']:.1f} mm")
     ta = weld.get("torch_deg")
     if ta:
+        ta = {k: round(v, 1) + 0.0 for k, v in ta.items()}  # no "-0.0"
         lines.append(f"- torch axis: {ta['from_normal']:.1f} deg from the seam normal (travel "
                      f"{ta['travel']:+.1f} deg, push +; work {ta['work']:+.1f} deg)")
     for w in weld.get("warnings", []):
