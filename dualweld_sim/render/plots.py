@@ -42,7 +42,8 @@ def _save(fig: Figure, out_path: pathlib.Path, dpi: int = 110) -> pathlib.Path:
     fd, tmp = tempfile.mkstemp(dir=out_path.parent, prefix=f".{out_path.stem}.", suffix=".tmp.png")
     os.close(fd)
     try:
-        # zlib level 1: ~3x faster to encode than the default 6, the files ~25 % larger
+        # zlib level 1: a joint figure encodes in 44 ms of CPU against 66 ms at the default 6,
+        # for 79 kB against 69 kB (measured here)
         fig.savefig(tmp, format="png", dpi=dpi, pil_kwargs={"compress_level": 1})
         replace_new_file(tmp, out_path)
     except BaseException:
