@@ -31,13 +31,9 @@ _PLAN_CAUSE = {"reach": "placement", "joint_range": "placement", "singularity": 
 
 
 def scene_arg(path) -> str:
-    """The scene file as a command line names it: relative to the working folder when it is
-    under it, else absolute."""
-    p = Path(path).resolve()
-    try:
-        return str(p.relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(p)
+    """The scene file as a remedy names it: its file name, as report.md's run information does
+    (outputs name no paths, so a run gives the same report wherever it runs)."""
+    return Path(path).name
 
 
 def _hint(hints: Mapping[str, str], key: str, scene_file: str, default: str) -> str:
