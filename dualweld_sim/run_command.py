@@ -16,7 +16,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.add_argument("--preview", action="store_true",
                    help="a quick MP4 for iterating on a scene: 480 pixels wide at 10 frames/s "
-                        "(about a tenth of the render time)")
+                        "(a third of the frames at a quarter of the pixels)")
     p.add_argument("--no-plots", action="store_true",
                    help="skip the plots (about 2 s of a run without video; for sweeps and CI)")
     p.add_argument("--junit", default=None, help="also write the checks as JUnit XML here")
