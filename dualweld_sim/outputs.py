@@ -30,6 +30,8 @@ class OutputChoice:
     plots: bool | None = None
     junit: Path | None = None
     html: bool | None = None
+    #: the MP4 as a quick preview (render.pass_video: small, 10 frames/s)
+    preview: bool = False
 
 
 @dataclass(frozen=True)
@@ -85,8 +87,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
 
             t0 = time.perf_counter()
             render_plan_video(stage.path("pass.mp4"), rec.model, plan, rec.qpos_sim,
-                              {c.name for c in rec.checks if not c.passed}, sc.name, sc.output,
-                              progress)
+                              {c.name: c.worst_time_s for c in rec.checks if not c.passed},
+                              sc.name, sc.output, progress, robots=rec.joints.robots(),
+                              preview=choice.preview)
             rec.timings["video_s"] = time.perf_counter() - t0
         run_info = {"scene file": sc.path.name, **rec.analysis.info,
                     **{k: f"{v:.2f}" for k, v in rec.timings.items()}}
@@ -97,11 +100,12 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
 
 
 def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_dir: Path,
-                      choice: OutputChoice) -> dict:
-    """Report a plan that could not be completed: the reach check fails with time and cause;
-    the joints planned up to the failure go to trajectory.csv and, with plots, plots/.
-    Returns the report."""
+                      choice: OutputChoice, remedy_hints: dict | None = None) -> dict:
+    """Report a plan that could not be completed: the reach check fails with time and cause,
+    with the likely remedy (``report.remedy``, the cell's ``remedy_hints``); the joints planned
+    up to the failure go to trajectory.csv and, with plots, plots/. Returns the report."""
     from .checks.check import Check
+    from .report.remedy import remedies, scene_arg
 
     f = plan.failure
     checks = [Check("reach", False, 1.0, 0.0, "failures", f.time,
@@ -113,6 +117,7 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
     metrics["collisions"] = []
     report = build_report(scene.name, checks, metrics, joints.table(),
                           {"failure": f.as_dict()})
+    report["remedies"] = remedies(report, scene_arg(scene.path), remedy_hints)
     with StagedOutput(out_dir) as stage:
         stage.path("model.xml").write_text(spec.to_xml(), encoding="utf-8")
         if len(plan.t) >= 2:

@@ -22,7 +22,9 @@ from .checks.evaluate import PassData, evaluate
 from .planning.cycle import cycle_time, schedule_report
 from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
+from .report.remedy import remedies, scene_arg
 from .report.summary import build_report
+from .report.weld_summary import weld_summary
 from .sim.pass_run import simulate_pass
 
 __all__ = ["RunResult", "build_cell_model", "pass_data", "run", "simulate_pass"]
@@ -64,12 +66,13 @@ def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, g
 
 
 def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None = None,
-        progress: bool = True, plots: bool | None = None, html: bool | None = None
-        ) -> RunResult:
+        progress: bool = True, plots: bool | None = None, html: bool | None = None,
+        preview: bool = False) -> RunResult:
     """Run the scene's pass end to end and write every output into ``out_dir``; ``video``,
-    ``plots`` and ``html`` override the scene's ``[output]`` (None: as the scene says)."""
+    ``plots`` and ``html`` override the scene's ``[output]`` (None: as the scene says);
+    ``preview`` renders the MP4 small and at 10 frames/s."""
     kind = cells.get(scene.cell)
-    choice = OutputChoice(video=video, plots=plots, junit=junit, html=html)
+    choice = OutputChoice(video=video, plots=plots, junit=junit, html=html, preview=preview)
     timings: dict[str, float] = {}
     say = _stderr if progress else (lambda m: None)
     t0 = time.perf_counter()
@@ -82,7 +85,8 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
     timings["plan_s"] = time.perf_counter() - t0
     if plan.failure is not None:
         say(f"planning failed at {plan.failure.time:.2f} s: {plan.failure.detail}")
-        report = write_failed_plan(scene, cm.spec, plan, joints, out_dir, choice)
+        report = write_failed_plan(scene, cm.spec, plan, joints, out_dir, choice,
+                                   getattr(kind, "remedy_hints", {}))  # report.remedy
         return RunResult(report=report, out_dir=out_dir, timings=timings)
     say(f"planned {plan.t[-1]:.1f} s of motion ({len(plan.t)} samples) in "
         f"{timings['plan_s']:.2f} s")
@@ -100,7 +104,9 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
                           for s in plan.segments], "cycle_time": cycle_time(plan),
              "weld_schedule": schedule_report(scene.schedule, plan),
              **analysis.sections}
-    report = build_report(scene.name, checks, metrics, joints.table(), extra)
+    report = build_report(scene.name, checks, metrics, joints.table(),
+                          {"weld": weld_summary(plan), **extra})
+    report["remedies"] = remedies(report, scene_arg(scene.path), getattr(kind, "remedy_hints", {}))
     rec = RunRecord(scene=scene, kind=kind, spec=cm.spec, model=cm.model, joints=joints,
                     plan=plan, q_sim=q_sim, qpos_sim=sim.qpos, pd=pd, checks=checks,
                     report=report, analysis=analysis, timings=timings)

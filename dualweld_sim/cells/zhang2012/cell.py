@@ -25,6 +25,14 @@ class ZhangCell:
     name = scene_tables.CELL
     summary = "two 6-DOF arms, one holds the torch, one grips the part (Zhang & Ouyang 2012)"
     tables: Mapping[str, set[str]] = scene_tables.TABLES
+    #: what report.remedy names for a failure (``{scene}``: the scene file)
+    remedy_hints: Mapping[str, str] = {
+        "placement": "search a placement of the part with `MUJOCO_GL=egl python "
+                     "scripts/place_seam.py {scene} --budget 150 --verify 3` and paste the "
+                     "[weld] and [workpiece] lines it prints into the scene",
+        "floor": "raise the welding spot ([weld] spot_mm, z) or the robots ([robots] "
+                 "floor_z_mm lower)",
+    }
 
     def accelerations(self, r: SceneReader) -> tuple[int, list[float]]:
         return 6, scene_tables.DEFAULT_ACCEL_DEG_S2
@@ -95,8 +103,8 @@ class ZhangCell:
         from ...render.plots import plot_series, plot_tool_paths
 
         geo_sim = pd.geo_sim
-        plot_tool_paths({"torch tip (r1)": geo_sim.tip * 1e3,
-                         "work frame u (r2)": geo_sim.T_u[:, :3, 3] * 1e3},
+        plot_tool_paths({"torch tip (r1)": geo_sim.tip,  # m; the plot shows mm
+                         "work frame u (r2)": geo_sim.T_u[:, :3, 3]},
                         out.path("plots/tool_paths.png"), "Tool-end paths in R1 (simulated)")
         tw, dev, _, _ = seam_errors(geo_sim, pd)
         plot_series(tw, {"simulated torch tip to seam": np.maximum(dev * 1e3, 1e-9)},
