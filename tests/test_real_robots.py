@@ -233,7 +233,7 @@ def test_scene_names_each_robot_by_file_or_name(tmp_path):
     assert sc.robot1.urdf == (tmp_path / "fanuc_m10ia_support/urdf/m10ia.urdf").resolve()
     assert sc.robot2.name == "zhang2012_arm_urdf"
     rb = describe(sc)["robots"]
-    assert rb[0]["model"] == "m10ia.urdf" and rb[0]["ik"].startswith("damped least squares")
+    assert rb[0]["model"] == "m10ia.urdf" and rb[0]["ik"].startswith("closed form, all 8")
     assert rb[1]["model"] == "zhang2012_arm_urdf" and rb[1]["ik"].startswith("closed form")
 
 
