@@ -48,8 +48,8 @@ def test_the_eight_branches_have_eight_cfx_and_round_trip():
         assert conf.bits_of_cfx(c[3]) == tuple(bits[k])
         s, _ = conf.kuka_status_turn(arm.chain, q[k])
         assert conf.bits_of_status(s) == tuple(bits[k])
-        kin = cells.TwoRobotKinematics(arm, np.eye(4), np.eye(4), np.eye(4))
-        sol, ok = kin.ik_on_branch(arm.fk(q[k])[None], tuple(bits[k]), q[k])
+        kin = cells.TwoRobotKinematics(arm, arm, np.eye(4), np.eye(4), np.eye(4))
+        sol, ok = kin.ik_on_branch(arm, arm.fk(q[k])[None], tuple(bits[k]), q[k])
         assert ok[0] and np.allclose(sol[0], q[k], atol=1e-9)
     # the quadrant numbers of ABB: 0 for 0..90 deg, -1 for -90..0 deg
     assert conf.quadrant(np.deg2rad([45.0, -45.0, 135.0, -181.0])).tolist() == [0, -1, 1, -3]
@@ -129,9 +129,10 @@ def _zhang_run() -> RunData:
     T_R1_R2 = tf.make(tf.rot("z", np.pi), np.array([2.0, 0.3, 0.0]))
     torch = tf.make(tf.rot("y", -np.pi / 4), np.array([0.0, 0.0, 0.303]))
     grip = tf.make(tf.rot("x", np.pi / 2), np.array([0.1, 0.0, 0.41]))
-    kin = cells.TwoRobotKinematics(arm, T_R1_R2, torch, grip)
+    kin = cells.TwoRobotKinematics(arm, arm, T_R1_R2, torch, grip)
     Tw = kin.torch_in_wobj(weld)
-    info = _info("zhang2012", {"robot_model": "zhang2012_arm", "T_R1_R2": T_R1_R2.tolist(),
+    info = _info("zhang2012", {"robot1": {"name": "zhang2012_arm"},
+                               "robot2": {"name": "zhang2012_arm"}, "T_R1_R2": T_R1_R2.tolist(),
                                "torch_tool": torch.tolist(), "carrier_tool": grip.tolist()},
                  ["rapid"], q)
     return RunData(np.arange(len(q)) * 0.01, q, segs, Tw[:, :3, 3], Tw[:, :3, 2], Tw[:, :3, 0],

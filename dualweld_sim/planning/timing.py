@@ -95,13 +95,13 @@ class LineProfile:
 
 
 def line_profile(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray, jmax: np.ndarray,
-                 dt: float) -> LineProfile:
+                 dt: float, min_duration: float = 0.0) -> LineProfile:
     """Time-optimal jerk-limited timing of the joint-space line q0 -> q0 + delta within the
-    per-joint limits vmax (rad/s), amax (rad/s^2), jmax (rad/s^3), its duration rounded up to
-    whole samples of dt (the profile is recomputed for that duration, so it still ends at rest
-    on the sample)."""
+    per-joint limits vmax (rad/s), amax (rad/s^2), jmax (rad/s^3), lasting at least
+    ``min_duration`` (s; a programmed move time), its duration rounded up to whole samples of
+    dt (the profile is recomputed for that duration, so it still ends at rest on the sample)."""
     v, a, j = _path_limits(delta, vmax, amax, jmax)
-    traj = _ruckig_unit(v, a, j)
+    traj = _ruckig_unit(v, a, j, t_min=min_duration)
     # whole samples; where the optimum overruns them by < ROUND_TOLERANCE, the profile is
     # sampled to the last whole sample and ends there (s = 1; the rest of the optimum moves s
     # by ~ j (4e-10 s)^3, nothing)

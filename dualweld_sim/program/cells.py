@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,9 +33,11 @@ def _arr(x) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TwoRobotKinematics:
-    """ROB_1 (torch, joints 0..5) and ROB_2 (part, joints 6..11), two copies of one arm."""
+    """ROB_1 (torch, joints 0..5) and ROB_2 (part, joints 6..11): each its own arm (the
+    scene may name two different robots)."""
 
-    arm: Any
+    arm1: Any
+    arm2: Any
     T_R1_R2: np.ndarray
     torch_tool: np.ndarray     # T_E1_T1: torch tip in ROB_1's flange
     carrier_tool: np.ndarray   # T_E2_u: the work frame u in ROB_2's flange (ROB_2's TCP)
@@ -45,7 +48,13 @@ class TwoRobotKinematics:
 
     @property
     def chain(self):
-        return self.arm.chain
+        """ROB_1's (the torch robot's) DH chain."""
+        return self.arm1.chain
+
+    @property
+    def chain2(self):
+        """ROB_2's (the part robot's) DH chain."""
+        return self.arm2.chain
 
     @property
     def wobj_uframe(self) -> np.ndarray:
@@ -54,7 +63,7 @@ class TwoRobotKinematics:
 
     def carrier_pose(self, q: np.ndarray) -> np.ndarray:
         """ROB_2's TCP (the work frame u) in ROB_2's base, q (..., 12) -> (..., 4, 4)."""
-        return self.arm.fk(q[..., 6:12]) @ self.carrier_tool
+        return self.arm2.fk(q[..., 6:12]) @ self.carrier_tool
 
     def wobj_world(self, q: np.ndarray) -> np.ndarray:
         """The work object in ROB_1's base (the world), q (..., 12)."""
@@ -62,7 +71,7 @@ class TwoRobotKinematics:
 
     def torch_in_wobj(self, q: np.ndarray) -> np.ndarray:
         """The torch tip in the work object, q (..., 12) -> (..., 4, 4)."""
-        return tf.inv(self.wobj_world(q)) @ self.arm.fk(q[..., :6]) @ self.torch_tool
+        return tf.inv(self.wobj_world(q)) @ self.arm1.fk(q[..., :6]) @ self.torch_tool
 
     def torch_joints(self, q: np.ndarray) -> np.ndarray:
         return q[..., :6]
@@ -70,17 +79,18 @@ class TwoRobotKinematics:
     def carrier_joints(self, q: np.ndarray) -> np.ndarray:
         return q[..., 6:12]
 
-    def ik_on_branch(self, T_flange: np.ndarray, bits: tuple[int, int, int],
+    @staticmethod
+    def ik_on_branch(arm: Any, T_flange: np.ndarray, bits: tuple[int, int, int],
                      q_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joints (N, 6) on the closed-form branch whose configuration bits are ``bits`` for
+        """Joints (N, 6) of ``arm`` on the closed-form branch whose configuration bits are ``bits`` for
         flange poses (N, 4, 4), continuous from q_prev (6,) (the nearest 2 pi twins, unwrapped
         along the move); and (N,) True where that branch reaches the pose."""
-        q, reach = self.arm.ik_branches(T_flange, float(q_prev[3]))   # (N, 8, 6), (N, 8)
+        q, reach = arm.ik_branches(T_flange, float(q_prev[3]))   # (N, 8, 6), (N, 8)
         # the closed form's branch index is one sign choice each of shoulder, elbow and wrist:
         # the branch with the named bits at the move's end is that branch along the move
         # (its bits are checked at the end and at every 25th sample)
         probe = np.unique(np.concatenate([np.arange(0, len(q), 25), [len(q) - 1]]))
-        b = branch_bits(self.chain, q[probe])                          # (P, 8, 3)
+        b = branch_bits(arm.chain, q[probe])                          # (P, 8, 3)
         match = np.all(b == np.asarray(bits), axis=-1) & reach[probe]
         k = int(np.argmax(match[-1]))
         ok = reach[:, k].copy()
@@ -94,13 +104,13 @@ class TwoRobotKinematics:
 
     def solve_carrier(self, T_c: np.ndarray, bits, q_prev: np.ndarray):
         """ROB_2's joints (N, 6) for its TCP poses T_c (N, 4, 4) in its base."""
-        return self.ik_on_branch(T_c @ tf.inv(self.carrier_tool), bits, q_prev)
+        return self.ik_on_branch(self.arm2, T_c @ tf.inv(self.carrier_tool), bits, q_prev)
 
     def solve_torch(self, T_rel: np.ndarray, q_carrier: np.ndarray, bits, q_prev: np.ndarray):
         """ROB_1's joints (N, 6) that put the torch tip at T_rel (N, 4, 4) in the work object,
         ROB_2 at q_carrier (N, 6)."""
-        W = self.T_R1_R2 @ self.arm.fk(q_carrier) @ self.carrier_tool
-        return self.ik_on_branch(W @ T_rel @ tf.inv(self.torch_tool), bits, q_prev)
+        W = self.T_R1_R2 @ self.arm2.fk(q_carrier) @ self.carrier_tool
+        return self.ik_on_branch(self.arm1, W @ T_rel @ tf.inv(self.torch_tool), bits, q_prev)
 
 
 @dataclass(frozen=True)
@@ -183,7 +193,18 @@ class PositionerKinematics:
 def _two_robot(d: dict) -> TwoRobotKinematics:
     from .. import robots
 
-    return TwoRobotKinematics(arm=robots.get(d["robot_model"]), T_R1_R2=_arr(d["T_R1_R2"]),
+    from ..robots.source import RobotSource
+
+    def arm(src: dict):
+        if "urdf" not in src:
+            return robots.get(src["name"])
+        return RobotSource(urdf=Path(src["urdf"]), base_link=src.get("base_link"),
+                           tool_link=src.get("tool_link"),
+                           package_path=Path(src["package_path"]) if src.get("package_path")
+                           else None).load()
+
+    return TwoRobotKinematics(arm1=arm(d["robot1"]), arm2=arm(d["robot2"]),
+                              T_R1_R2=_arr(d["T_R1_R2"]),
                               torch_tool=_arr(d["torch_tool"]),
                               carrier_tool=_arr(d["carrier_tool"]))
 
@@ -204,8 +225,21 @@ _BUILDERS: dict[str, Callable[[dict], Any]] = {
 }
 
 
+def _source_info(src: Any) -> dict:
+    """plan.json's record of a scene robot (robots.source.RobotSource): its registered name,
+    or its URDF file (absolute path), links and package root."""
+    if not src.is_file:
+        return {"name": src.name}
+    out = {"urdf": str(src.urdf)}
+    for key in ("base_link", "tool_link", "package_path"):
+        if getattr(src, key) is not None:
+            out[key] = str(getattr(src, key))
+    return out
+
+
 def _zhang_info(task: Any) -> dict:
-    return {"kinematics": {"robot_model": task.robot_model, "T_R1_R2": task.T_R1_R2.tolist(),
+    return {"kinematics": {"robot1": _source_info(task.robot1),
+                           "robot2": _source_info(task.robot2), "T_R1_R2": task.T_R1_R2.tolist(),
                            "torch_tool": task.T_E1_T1.tolist(),
                            "carrier_tool": (task.T_E2_T2 @ task.T_T2_u).tolist()},
             "weld_speed_m_s": float(task.weld.speed), "ramp_s": float(task.weld.ramp),

@@ -135,7 +135,8 @@ def check_one(run: RunData, model: mujoco.MjModel, dialect: str, folder: Path,
     kin = cells.kinematics(run.cell, info["kinematics"])
     J = info["joints"]
     t0 = time.perf_counter()
-    tl = run_program(prog, kin, run.dt, np.asarray(J["max_speed"]), np.asarray(J["max_accel"]))
+    tl = run_program(prog, kin, run.dt, np.asarray(J["max_speed"]), np.asarray(J["max_accel"]),
+                     np.asarray(J["max_jerk"]) if "max_jerk" in J else None)
     timings["interpolate_s"] = time.perf_counter() - t0
     say(f"{dialect}: {len(tl.t)} samples ({tl.t[-1]:.1f} s) from {folder}")
     sim, q_sim, geo_p, geo_s = simulate_pass(model, J["names"], tl.t, tl.q, timings, say)

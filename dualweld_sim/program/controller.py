@@ -3,9 +3,10 @@ trajectory it would produce, sampled every dt.
 
 * Moves run in order; in a MultiMove program the moves with the same \\ID start and end
   together, each task on its own path at the same time fraction.
-* Joint moves (MoveAbsJ, PTP) interpolate every axis with a quintic rest-to-rest law over
-  ``\\T`` (RAPID) or the shortest time the machine's axis speeds and accelerations, scaled by
-  ``$VEL_AXIS`` / ``$ACC_AXIS`` percent, allow (KRL).
+* Joint moves (MoveAbsJ, PTP) move every axis on the straight joint-space line with one
+  time-synchronized jerk-limited profile (ruckig, ``planning.timing.line_profile``) lasting
+  ``\\T`` (RAPID) or the shortest time the machine's axis speeds, accelerations and jerks,
+  scaled by ``$VEL_AXIS`` / ``$ACC_AXIS`` percent, allow (KRL).
 * Cartesian moves are straight lines or circles (through the via point) in the move's frame;
   the orientation is slerped between the ends (on a circle relative to the path frame turning
   with it). Each move lasts the longest of its tasks' path length / TCP speed and orientation
@@ -26,8 +27,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from .. import transforms as tf
-from ..planning.timing import QUINTIC_PEAK_VEL, quintic_duration, quintic_move, round_up, \
-    weld_profile
+from ..planning.timing import QUINTIC_PEAK_VEL, line_profile, weld_profile
+from ..scenefile.envelope import DEFAULT_JERK_RISE_S
 from .conf import quadrant
 from .readback import ReadMove, ReadProgram, fail
 
@@ -133,9 +134,10 @@ def _check_conf(where: str, robot: str, q6: np.ndarray, tgt, issues: list) -> No
 class _Machine:
     """Runs the steps of one program on one cell's kinematics."""
 
-    def __init__(self, prog: ReadProgram, kin, dt: float, vmax: np.ndarray, amax: np.ndarray):
+    def __init__(self, prog: ReadProgram, kin, dt: float, vmax: np.ndarray, amax: np.ndarray,
+                 jmax: np.ndarray):
         self.prog, self.kin, self.dt = prog, kin, dt
-        self.vmax, self.amax = vmax, amax
+        self.vmax, self.amax, self.jmax = vmax, amax, jmax
         self.two = kin.kind == "two_robot"
         self.q_list: list[np.ndarray] = []
         self.weld: list[np.ndarray] = []
@@ -165,19 +167,21 @@ class _Machine:
         if not self.q_list:   # the first move: where the robots are taken to be
             self.emit(target[None], False, self.kin.torch_in_wobj(target[None]))
             return target
+        if np.max(np.abs(target - q)) < 1e-12:
+            return target
         if m.time is not None:
             T = max(mm.time or 0.0 for mm in step)
+            prof = line_profile(target - q, self.vmax, self.amax, self.jmax, self.dt,
+                                min_duration=max(T - 1e-9, 0.0))
         else:
             v_ax, a_ax, v_ex, a_ex = m.axis_percent
             k = len(q) - 6
             vp = np.concatenate([v_ax, v_ex[:k]]) / 100.0
             ap = np.concatenate([a_ax, a_ex[:k]]) / 100.0
-            T = quintic_duration(target - q, self.vmax * vp, self.amax * ap)
-        if T <= 0.0:
-            return target
-        T = round_up(T, self.dt)
-        tt = np.arange(1, int(round(T / self.dt)) + 1) * self.dt
-        qs = quintic_move(q, target, tt, T)
+            prof = line_profile(target - q, self.vmax * vp, self.amax * ap, self.jmax * ap,
+                                self.dt)
+        qs = q + prof.s[1:, None] * (target - q)
+        qs[-1] = target
         self.emit(qs, False, self.kin.torch_in_wobj(qs))
         return target
 
@@ -313,9 +317,12 @@ def check_frames(prog: ReadProgram, kin) -> None:
         raise fail(prog.tasks[1].file, "the robot + positioner cell has one task")
 
 
-def run_program(prog: ReadProgram, kin, dt: float, vmax: np.ndarray, amax: np.ndarray
-                ) -> Timeline:
+def run_program(prog: ReadProgram, kin, dt: float, vmax: np.ndarray, amax: np.ndarray,
+                jmax: np.ndarray | None = None) -> Timeline:
     """The controller's trajectory of ``prog`` on the cell ``kin`` (program.cells), sampled
-    every dt (s); vmax, amax (n,) the machine's axis limits (rad/s, rad/s^2)."""
+    every dt (s); vmax, amax, jmax (n,) the machine's axis limits (rad/s, rad/s^2, rad/s^3;
+    jmax default: amax / ``DEFAULT_JERK_RISE_S``, the scenes' default)."""
     check_frames(prog, kin)
-    return _Machine(prog, kin, dt, np.asarray(vmax, float), np.asarray(amax, float)).run()
+    amax = np.asarray(amax, float)
+    jmax = amax / DEFAULT_JERK_RISE_S if jmax is None else np.asarray(jmax, float)
+    return _Machine(prog, kin, dt, np.asarray(vmax, float), amax, jmax).run()

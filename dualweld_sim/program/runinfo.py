@@ -61,6 +61,20 @@ class RunData:
         return out
 
 
+def _jerk(scene: Any, joints: Any) -> np.ndarray:
+    """The joints' jerk limits (rad/s^3): the scene's [motion] max_jerk per joint where it gives
+    one per joint, else each joint's acceleration limit over DEFAULT_JERK_RISE_S."""
+    from ..scenefile.envelope import DEFAULT_JERK_RISE_S
+
+    jm = np.asarray(getattr(scene.motion, "max_jerk", ()), dtype=float).ravel()
+    n = len(joints.max_accel)
+    if len(jm) == n:
+        return jm
+    if len(jm) and n % len(jm) == 0:        # one list for each of the cell's robots
+        return np.tile(jm, n // len(jm))
+    return np.asarray(joints.max_accel, dtype=float) / DEFAULT_JERK_RISE_S
+
+
 def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
     """plan.json's content for a planned pass (``scene`` the cell's task)."""
     lim = scene.limits
@@ -69,7 +83,8 @@ def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
         "format": FORMAT, "scene": scene.name, "cell": cell, "dt_s": float(plan.t[1] - plan.t[0]),
         "joints": {"names": list(joints.names), "lower": joints.lower.tolist(),
                    "upper": joints.upper.tolist(), "max_speed": joints.max_speed.tolist(),
-                   "max_accel": joints.max_accel.tolist()},
+                   "max_accel": joints.max_accel.tolist(),
+                   "max_jerk": _jerk(scene, joints).tolist()},
         "segments": [{"name": s.name, "i0": int(s.i0), "i1": int(s.i1),
                       "welding": bool(s.welding)} for s in plan.segments],
         "T_S_T1": np.asarray(plan.T_S_T1).tolist(),

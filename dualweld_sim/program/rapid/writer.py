@@ -174,9 +174,9 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
             via1 = r1.target("robtarget", _robtarget(m.torch_via, abb_confdata(
                 chain, m.q_via[:6]), []), "p")
             via2 = r2.target("robtarget", _robtarget(m.carrier_via, abb_confdata(
-                chain, m.q_via[6:12]), []), "p")
+                kin.chain2, m.q_via[6:12]), []), "p")
         to1 = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6]), []), "p")
-        to2 = r2.target("robtarget", _robtarget(m.carrier, abb_confdata(chain, q[6:12]), []),
+        to2 = r2.target("robtarget", _robtarget(m.carrier, abb_confdata(kin.chain2, q[6:12]), []),
                         "p")
         if m.kind == "circular":
             r2.body.append(f"    MoveC {via2}, {to2}{ident}, vPart, {zone}, tGrip;")
