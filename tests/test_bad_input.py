@@ -78,7 +78,7 @@ SCENE_CASES: list[Case] = [
     Case("unknown_table_misspelt", sub("[weld]", "[weldd]"),
          ('[top level] unknown key "weldd"', 'did you mean "weld"?'), "[weldd]"),
     Case("unknown_key_far_from_any", sub("fps = 30", "fps = 30\ncolour = \"red\""),
-         ('[output] unknown key "colour"', "valid: fps, height, plots, video, width"), "colour"),
+         ('[output] unknown key "colour"', "valid: fps, height, html, plots, video, width"), "colour"),
     Case("string_for_number", sub(_SPEED, 'speed_mm_s = "fast"'),
          ('[weld] speed_mm_s must be a finite number, got "fast"',), "speed_mm_s"),
     Case("expression_is_not_evaluated", sub(_SPEED, 'speed_mm_s = "8 * 2"'),
