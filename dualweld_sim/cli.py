@@ -27,6 +27,7 @@ _SUBCOMMANDS = (
     "dualweld_sim.calibration.command",
     "dualweld_sim.run_command",
     "dualweld_sim.scene_command",
+    "dualweld_sim.sweep.command",
 )
 
 

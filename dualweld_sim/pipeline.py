@@ -25,6 +25,7 @@ from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
 from .report.summary import build_report
 from .sim.simulate import joint_qpos_index, simulate
+from .threads import max_threads
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,7 @@ def simulate_pass(model: mujoco.MjModel, names: list[str], t: np.ndarray, q: np.
     q_sim = sim.qpos[:, qidx]
     # planned and simulated joints in two threads (MuJoCo's collision calls drop the GIL):
     # 0.49 -> 0.30 s for seam 2 on 2 cores; each thread has its own MjData
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    with ThreadPoolExecutor(max_workers=max_threads(2)) as pool:
         geo = tuple(pool.map(lambda qq: evaluate_samples(model, qidx, qq), (q, q_sim)))
     timings["geometry_s"] = time.perf_counter() - t0
     return sim, q_sim, geo[0], geo[1]

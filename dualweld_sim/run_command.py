@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         f = rep["failure"]
         sys.stdout.write(f"{sc.name}: FAILED at {f['time_s']:.2f} s ({f['segment']}, "
                          f"{f['cause']}): {f['detail']}\n  outputs in {res.out_dir}\n")
+        _search_hint(args.scene or sc.path, sc.cell)
         return res.exit_code
     verdict = "PASSED" if rep["passed"] else "FAILED: " + ", ".join(rep["failed_checks"])
     sys.stdout.write(
@@ -56,4 +57,15 @@ def run(args: argparse.Namespace) -> int:
               if "paper_law_max_path_error_m" in m else "") + "\n"
            if "max_path_error_m" in m else "")
         + f"  outputs in {res.out_dir}\n")
+    if not rep["passed"]:
+        _search_hint(args.scene or sc.path, sc.cell)
     return res.exit_code
+
+
+def _search_hint(scene_arg, cell: str) -> None:
+    """A failing scene: the sweep command that would search a placement for it."""
+    from .sweep.search import hint
+
+    line = hint(scene_arg, cell)
+    if line:
+        sys.stdout.write(line + "\n")

@@ -124,7 +124,10 @@ def feedforward(model: mujoco.MjModel, qidx: np.ndarray, aidx: np.ndarray, q: np
             np.subtract(qfrc_inverse, qfrc_actuator, out=out[i])
 
     if nthread is None:
-        nthread = min(os.cpu_count() or 1, 4, max(1, len(q) // FF_SAMPLES_PER_THREAD))
+        from ..threads import max_threads
+
+        nthread = min(max_threads(os.cpu_count() or 1), 4,
+                      max(1, len(q) // FF_SAMPLES_PER_THREAD))
     if nthread <= 1:
         chunk(0, len(q))
         return out
