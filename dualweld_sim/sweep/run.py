@@ -42,8 +42,9 @@ def store(out: Path, case_id: str, res: dict) -> None:
     d = case_dir(out, case_id)
     d.mkdir(parents=True, exist_ok=True)
     if "report" in res:
-        write_atomic(d / "report.json", json.dumps(res["report"], indent=1, sort_keys=True))
-    write_atomic(d / "result.json", json.dumps(res, indent=1, sort_keys=True, default=str))
+        write_atomic(d / "report.json", json.dumps(res["report"], indent=2) + "\n")
+    # key order kept: results.csv takes its columns in the order of the reports' metrics
+    write_atomic(d / "result.json", json.dumps(res, indent=1, default=str))
 
 
 def write_scene(out: Path, case: cases_mod.Case) -> Path:
