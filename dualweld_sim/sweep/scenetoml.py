@@ -96,7 +96,7 @@ def _scalar(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return _string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_scalar(x) for x in v) + "]"
     if hasattr(v, "item"):       # a numpy scalar
@@ -104,9 +104,16 @@ def _scalar(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} into a scene")
 
 
+def _string(v: str) -> str:
+    """A TOML basic string (JSON's escapes, and DEL, which TOML wants escaped too)."""
+    return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
+_BARE = frozenset("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-")
+
+
 def _bare(key: str) -> str:
-    ok = key and all(c.isalnum() or c in "_-" for c in key)
-    return key if ok else json.dumps(key)
+    return key if key and set(key) <= _BARE else _string(key)
 
 
 def dumps(data: dict, header: str = "") -> str:
