@@ -8,7 +8,9 @@ machine. Cases (``--only`` names): ``ik`` (closed-form IK, all solutions, and FK
 10k poses; peer: roboticstoolbox-python 1.5), ``clik`` (the helix of My et al.; baselines: the
 paper's eq. (13) at 1 kHz and mink), ``seam2`` (the seam-2 run without video and its parts;
 baselines: bare MuJoCo loops), ``render`` (frames/s against a bare ``mujoco.Renderer`` loop, and
-the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams).
+the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams), ``sweep``
+(16 seam-2 cases of ``dualweld sweep`` on 1 and 2 LocalCluster workers: speed-up and overhead
+per case).
 
 The peers are benchmark-only installs, never dependencies of the package:
 
@@ -608,6 +610,41 @@ def bench_scaling(quick: bool) -> dict:
     return out
 
 
+def bench_sweep(quick: bool) -> dict:
+    """``dualweld sweep`` on a LocalCluster: 16 seam-2 cases (spot sigma 0.05 mm, seed 1; 4
+    with --quick) on 1 worker and on 2 (separate output folders, nothing cached): the speed-up,
+    and the overhead per case (the 1-worker sweep's wall time less its cluster start and the
+    cases' own run times, per case, against a case's own run time: scene load + pipeline.run
+    as timed inside the worker)."""
+    from dualweld_sim.sweep import cases as cases_mod, engine, run as sweep_run, spec
+
+    n = 4 if quick else 16
+    out: dict = {"cases": n}
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "bench_sweep.toml"
+        f.write_text(f'[sweep]\nscene = "zhang2012_seam2"\nkind = "monte_carlo"\ncases = {n}\n'
+                     'seed = 1\n[vary]\n"weld.spot_mm" = { sigma = [0.05, 0.05, 0.05] }\n')
+        todo = cases_mod.resolve(spec.read(f))
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            with engine.client(None, workers) as c:
+                t_start = time.perf_counter() - t0
+                t1 = time.perf_counter()
+                done = sweep_run.run_cases(c, Path(tmp) / f"w{workers}", todo, 600.0,
+                                           label=f"bench sweep ({workers} worker)")
+                wall = time.perf_counter() - t1
+            own = [done[k.id]["wall_s"] for k in todo]
+            out[f"workers{workers}"] = {"cluster_start_s": t_start, "cases_wall_s": wall,
+                                        "case_own_s_median": statistics.median(own),
+                                        "case_own_s_sum": sum(own),
+                                        "errors": sum("error" in done[k.id] for k in todo)}
+        w1, w2 = out["workers1"], out["workers2"]
+        out["sweep_speedup_2_vs_1"] = w1["cases_wall_s"] / w2["cases_wall_s"]
+        out["sweep_overhead_per_case_ratio"] = (w1["cases_wall_s"] - w1["case_own_s_sum"]) / n \
+            / w1["case_own_s_median"]
+    return out
+
+
 def machine() -> dict:
     info = {"python": platform.python_version(), "platform": platform.platform(),
             "cpus": os.cpu_count(), "numpy": np.__version__, "mujoco": mujoco.__version__,
@@ -631,6 +668,7 @@ def machine() -> dict:
 
 
 CASES = {"ik": lambda q: bench_ik_fk(), "clik": bench_clik, "seam2": bench_seam2,
+         "sweep": bench_sweep,
          "render": bench_render, "scaling": bench_scaling}
 
 
@@ -654,7 +692,8 @@ def main() -> int:
             print(f"[{name} done in {res['case_wall_s'][name]:.1f} s]", file=sys.stderr)
     for key in ("ik_us_per_pose", "ik_speedup_vs_peer", "fk_us_per_pose", "clik_helix_s",
                 "clik_speedup_vs_mink", "seam2_run_s", "sim_loop_vs_bare", "check_vs_bare",
-                "render_vs_bare", "mp4_seam2_s"):
+                "render_vs_bare", "mp4_seam2_s", "sweep_speedup_2_vs_1",
+                "sweep_overhead_per_case_ratio"):
         res.setdefault(key, None)
     if args.json:
         print(json.dumps(res, indent=2, default=float))

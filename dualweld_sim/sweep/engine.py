@@ -16,6 +16,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
@@ -55,10 +56,14 @@ def client(scheduler: str | None = None, workers: int | None = None) -> Iterator
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise InputError(f"--workers must be >= 1 (got {n})")
+    # the workers import this package as the client does (a checkout run without installing)
+    here = str(Path(__file__).resolve().parents[2])
+    path = os.pathsep.join([here, *([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH")
+                                    else [])])
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, scheduler_kwargs={"dashboard": False},
                            silence_logs=logging.ERROR,
-                           env=dict(ONE_THREAD_ENV))
+                           env={**ONE_THREAD_ENV, "PYTHONPATH": path})
     try:
         with Client(cluster) as c:
             yield c
