@@ -61,7 +61,7 @@ def client(scheduler: str | None = None, workers: int | None = None) -> Iterator
     path = os.pathsep.join([here, *([os.environ["PYTHONPATH"]] if os.environ.get("PYTHONPATH")
                                     else [])])
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                           dashboard_address=":0",   # no clash with another cluster's 8787
                            silence_logs=logging.ERROR,
                            env={**ONE_THREAD_ENV, "PYTHONPATH": path})
     try:

@@ -23,7 +23,6 @@ from scipy.spatial.transform import Rotation
 from ... import robots, transforms as tf
 from ...checks.geometry import ClearanceProbe, evaluate_samples
 from ...errors import InputError
-from ...pipeline import build_cell_model
 from ...planning.downhand import WeldSpot, work_frame_poses
 from ...seams.base import resample_arclength
 from ...seams.from_scene import SceneSeam
@@ -31,6 +30,15 @@ from ...sim.environment import quat
 from ...sim.simulate import joint_qpos_index
 from .cell import JOINT_NAMES
 from .planner import plan_pass, seam_model
+
+
+def build_cell_model(sc):
+    """The cell's MuJoCo model: (spec, compiled model) (pipeline.build_cell_model, for this
+    cell; cells do not import the pipeline)."""
+    from .cell import KIND
+
+    cm = KIND.build_model(sc)
+    return cm.spec, cm.model
 
 
 @dataclasses.dataclass(frozen=True)
