@@ -32,6 +32,8 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 
 def _cell(v: Any) -> Any:
+    if hasattr(v, "item") and not isinstance(v, (list, dict)):   # a numpy scalar
+        v = v.item()
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):

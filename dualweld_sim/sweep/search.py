@@ -136,8 +136,9 @@ def score(text: str, opts_json: str, cell: str, cand: tuple) -> dict:
             s = _search_for(text, opts_json, cell)
             mod = _module(cell)
             r = s.evaluate(_candidate(mod, cand))
-        return {"score": r.score, "stage": r.stage, "clearance_mm": r.clearance * 1e3,
-                "others_mm": r.others * 1e3, "speed": r.speed, "accel": r.accel,
+        return {"score": float(r.score), "stage": r.stage,
+                "clearance_mm": float(r.clearance) * 1e3, "others_mm": float(r.others) * 1e3,
+                "speed": float(r.speed), "accel": float(r.accel),
                 "margin_deg": math.degrees(r.margin), "closest": r.closest, "detail": r.detail,
                 "passes_planned": bool(s.passes(r))}
     except Exception as exc:  # noqa: BLE001 - the row carries it
