@@ -29,6 +29,7 @@ _SUBCOMMANDS = (
     "dualweld_sim.program.export_command",
     "dualweld_sim.run_command",
     "dualweld_sim.scene_command",
+    "dualweld_sim.sweep.command",
 )
 
 

@@ -11,7 +11,9 @@ the same arm's FK and the Table-1 IK), ``clik`` (the helix of My et al.; baselin
 paper's eq. (13) at 1 kHz and mink), ``seam2`` (the seam-2 run without video and its parts;
 baselines: bare MuJoCo loops), ``program`` (export plus check of the seam-2 robot program,
 against the run's plan + simulate + check), ``render`` (frames/s against a bare ``mujoco.Renderer`` loop, and
-the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams).
+the whole MP4 unless ``--quick``), ``scaling`` (time against path samples and seams), ``sweep``
+(16 seam-2 cases of ``dualweld sweep`` on 1 and 2 LocalCluster workers: speed-up and overhead
+per case).
 
 The peers are benchmark-only installs, never dependencies of the package:
 
@@ -707,6 +709,41 @@ def bench_scaling(quick: bool) -> dict:
     return out
 
 
+def bench_sweep(quick: bool) -> dict:
+    """``dualweld sweep`` on a LocalCluster: 16 seam-2 cases (spot sigma 0.05 mm, seed 1; 4
+    with --quick) on 1 worker and on 2 (separate output folders, nothing cached): the speed-up,
+    and the overhead per case (the 1-worker sweep's wall time less its cluster start and the
+    cases' own run times, per case, against a case's own run time: scene load + pipeline.run
+    as timed inside the worker)."""
+    from dualweld_sim.sweep import cases as cases_mod, engine, run as sweep_run, spec
+
+    n = 4 if quick else 16
+    out: dict = {"cases": n}
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "bench_sweep.toml"
+        f.write_text(f'[sweep]\nscene = "zhang2012_seam2"\nkind = "monte_carlo"\ncases = {n}\n'
+                     'seed = 1\n[vary]\n"weld.spot_mm" = { sigma = [0.05, 0.05, 0.05] }\n')
+        todo = cases_mod.resolve(spec.read(f))
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            with engine.client(None, workers) as c:
+                t_start = time.perf_counter() - t0
+                t1 = time.perf_counter()
+                done = sweep_run.run_cases(c, Path(tmp) / f"w{workers}", todo, 600.0,
+                                           label=f"bench sweep ({workers} worker)")
+                wall = time.perf_counter() - t1
+            own = [done[k.id]["wall_s"] for k in todo]
+            out[f"workers{workers}"] = {"cluster_start_s": t_start, "cases_wall_s": wall,
+                                        "case_own_s_median": statistics.median(own),
+                                        "case_own_s_sum": sum(own),
+                                        "errors": sum("error" in done[k.id] for k in todo)}
+        w1, w2 = out["workers1"], out["workers2"]
+        out["sweep_speedup_2_vs_1"] = w1["cases_wall_s"] / w2["cases_wall_s"]
+        out["sweep_overhead_per_case_ratio"] = (w1["cases_wall_s"] - w1["case_own_s_sum"]) / n \
+            / w1["case_own_s_median"]
+    return out
+
+
 def machine() -> dict:
     info = {"python": platform.python_version(), "platform": platform.platform(),
             "cpus": os.cpu_count(), "numpy": np.__version__, "mujoco": mujoco.__version__,
@@ -730,7 +767,7 @@ def machine() -> dict:
 
 
 CASES = {"ik": lambda q: bench_ik_fk(), "ik_arms": bench_ik_arms, "clik": bench_clik, "seam2": bench_seam2,
-         "program": bench_program, "render": bench_render, "scaling": bench_scaling}
+         "program": bench_program, "sweep": bench_sweep, "render": bench_render, "scaling": bench_scaling}
 
 
 def main() -> int:

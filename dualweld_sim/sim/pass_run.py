@@ -32,7 +32,9 @@ def simulate_pass(model: mujoco.MjModel, names: list[str], t: np.ndarray, q: np.
     q_sim = sim.qpos[:, qidx]
     # planned and simulated joints in two threads (MuJoCo's collision calls drop the GIL):
     # 0.49 -> 0.30 s for seam 2 on 2 cores; each thread has its own MjData
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    from ..threads import max_threads
+
+    with ThreadPoolExecutor(max_workers=max_threads(2)) as pool:
         geo = tuple(pool.map(lambda qq: evaluate_samples(model, qidx, qq), (q, q_sim)))
     timings["geometry_s"] = time.perf_counter() - t0
     return sim, q_sim, geo[0], geo[1]
