@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ... import robots, transforms as tf
+from ... import transforms as tf
 from ...checks.geometry import ClearanceProbe, evaluate_samples
 from ...errors import InputError
 from ...planning.downhand import WeldSpot, work_frame_poses
@@ -105,7 +105,7 @@ class Search:
             args = dataclasses.replace(args, flip=False)
         self.base = sc
         self.args = args
-        self.arm = robots.get(sc.robot_model)
+        self.arm1, self.arm2 = sc.arms  # r1 (torch) and r2 (part), each its own robot
         self.spec, self.model = build_cell_model(sc)
         self.qidx = joint_qpos_index(self.model, JOINT_NAMES)
         self.probe = ClearanceProbe(self.model, self.qidx)
@@ -206,7 +206,7 @@ class Search:
         if not self.grip_fits(c):
             return Result(c, -5.0, "grip", detail="the jaws do not fit the part at this grip")
         sc = self.scene_for(c)
-        arm = self.arm
+        arm, arm2 = self.arm1, self.arm2
         from ...planning.downhand import TorchAngles, torch_pose
 
         w = sc.weld
@@ -221,13 +221,13 @@ class Search:
             seam.arc(k), s_query=np.linspace(0.0, 1.0, n_each) * resample_arclength(
                 seam.arc(k), s_query=np.array([0.0, 1e9])).length)) for k in w.arcs])
         T2 = tf.inv(sc.T_R1_R2) @ T_u @ tf.inv(sc.T_T2_u) @ tf.inv(sc.T_E2_T2)
-        q, reach = arm.ik_branches(T2)
-        ok = np.any(reach & arm.in_range(q), axis=-1)
+        q, reach = arm2.ik_branches(T2)
+        ok = np.any(reach & arm2.in_range(q), axis=-1)
         if not ok.all():
             return Result(c, -3.0 + 0.9 * ok.mean(), "r2_reach",
                           detail=f"r2 reaches {ok.mean():.0%} of the seam samples")
         self.set_grip(c)
-        plan = plan_pass(sc, arm, clearance=self.probe)
+        plan = plan_pass(sc, arm, clearance=self.probe, arm2=arm2)
         if plan.failure is not None:
             f = plan.failure
             seg = [k for k in w.arcs if f.segment.endswith(f"arc{k}")]
@@ -235,11 +235,12 @@ class Search:
             return Result(c, -2.0 + 0.9 * done, "plan", detail=f"{f.segment}: {f.cause}")
         dt = sc.motion.dt
         qd = np.diff(plan.q, axis=0) / dt
-        vmax = np.tile(arm.limits.max_speed, 2)
+        vmax = np.concatenate([arm.limits.max_speed, arm2.limits.max_speed])
         speed = float(np.max(np.abs(qd) / vmax))
         qdd = np.diff(plan.q, 2, axis=0) / dt ** 2
         accel = float(np.max(np.abs(qdd) / np.tile(sc.motion.max_accel, 2)))
-        lo, hi = np.tile(arm.limits.lower, 2), np.tile(arm.limits.upper, 2)
+        lo = np.concatenate([arm.limits.lower, arm2.limits.lower])
+        hi = np.concatenate([arm.limits.upper, arm2.limits.upper])
         margin = float(np.min(np.minimum(plan.q - lo, hi - plan.q)))
         geo = evaluate_samples(self.model, self.qidx, plan.q, every=self.args.every)
         clear, where, others = np.inf, "", np.inf
