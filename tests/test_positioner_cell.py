@@ -283,8 +283,9 @@ def test_no_plots_skips_the_plots_and_nothing_else(tmp_path):
     assert "plots_s" not in (out / "report.md").read_text(encoding="utf-8")
     umask = os.umask(0o022)
     os.umask(umask)
-    assert {p.stat().st_mode & 0o777 for p in out.iterdir()    # the outputs (the tool's own
-            if p.name != ".dualweld"} == {0o666 & ~umask}      # .dualweld folder aside)
+    outputs = [p for p in out.iterdir() if p.name != ".dualweld"]  # the tool's own folder aside
+    assert {p.stat().st_mode & 0o777 for p in outputs if p.is_file()} == {0o666 & ~umask}
+    assert {p.stat().st_mode & 0o777 for p in outputs if p.is_dir()} <= {0o777 & ~umask}
     text = (REPO / "tests" / "scenes" / "fdv8_positioner_beyond_range.toml").read_text(
         encoding="utf-8")
     bad = tmp_path / "beyond.toml"

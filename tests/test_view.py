@@ -209,7 +209,8 @@ def test_browser_draws_the_cell_and_the_timeline_moves_it(browser_page):
     page = bp["page"]
     v = "window.dualweldView"
     duration = page.evaluate(f"{v}.duration")
-    assert duration == pytest.approx(60.74, abs=0.05)
+    _, table = _table(bp["out"] / "sim.csv")            # the page plays the simulated pass
+    assert duration == pytest.approx(float(table[-1, 0]), abs=0.01)
     pics = {}
     for t in (2.0, 15.0, 45.0):
         page.evaluate(f"{v}.setTime({t})")
