@@ -5,6 +5,11 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
 def make(R: np.ndarray | None = None, p: np.ndarray | None = None) -> np.ndarray:
     """4x4 (or (..., 4, 4)) transform from rotation R (..., 3, 3) and translation p (..., 3)."""
     R = np.eye(3) if R is None else np.asarray(R, dtype=float)

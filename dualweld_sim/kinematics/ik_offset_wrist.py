@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..transforms import wrap_angle as _wrap
 from .dh import DHChain, DHConvention
 
 #: below this |sin(theta5)| the wrist is singular (axes 2-4 and 6 parallel: theta6 is free)
@@ -57,10 +58,6 @@ def check_layout(chain: DHChain) -> None:
     if bad:
         raise ValueError("chain is not an offset-wrist (UR) layout: " + "; ".join(bad))
 
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    """Angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def ik_all(chain: DHChain, T: np.ndarray, free_ref: np.ndarray | float = 0.0

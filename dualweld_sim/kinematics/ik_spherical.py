@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..transforms import wrap_angle as _wrap
 from .dh import DHChain, DHConvention
 
 _EXPECTED_ALPHA = np.deg2rad([0.0, -90.0, 0.0, -90.0, 90.0, -90.0])
@@ -37,10 +38,6 @@ def check_layout(chain: DHChain) -> None:
     if bad:
         raise ValueError("chain is not ortho-parallel with a spherical wrist: " + "; ".join(bad))
 
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    """Angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0

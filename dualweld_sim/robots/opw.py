@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..transforms import wrap_angle as _wrap
 from .arm import Arm, JointLimits
 
 #: below this |sin(theta5)| theta4 and theta6 are not computed on their own (OPW's threshold):
@@ -163,9 +164,6 @@ def forward(p: OpwParameters, q: np.ndarray) -> np.ndarray:
     T[..., 3, 3] = 1.0
     return T
 
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
 def inverse(p: OpwParameters, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0

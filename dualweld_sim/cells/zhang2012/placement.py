@@ -351,17 +351,22 @@ def printed_scene(search: Search, c: Candidate):
     return dataclasses.replace(sc, weld=w, T_T2_u=tf.inv(T_u_T2))
 
 
+def seam_start_in_part(search: Search, c: Candidate) -> np.ndarray:
+    """Where the candidate's closed seam starts, in the part's frame (m): the scene's
+    ``[seam] start_near_mm``."""
+    p = search.seam_for(c.start).point(np.array([0.0]))[0]
+    Tp = np.asarray(search.base.parts.T_u_part if search.base.parts is not None else np.eye(4))
+    Ti = tf.inv(Tp)
+    return Ti[:3, :3] @ p + Ti[:3, 3]
+
+
 def toml_lines(search: Search, r: Result) -> str:
     c = r.cand
     xyz, rpy = grip_xyz_rpy(search, c)
     out = ["[workpiece]", f"T2_in_u_xyz_mm = {_fmt(xyz)}",
            f"T2_in_u_rpy_deg = {_fmt(rpy)}"]
     if search.closed:
-        s = search.seam_for(c.start)
-        p = s.point(np.array([0.0]))[0]
-        Tp = np.asarray(search.base.parts.T_u_part if search.base.parts is not None
-                        else np.eye(4))
-        p_part = tf.inv(Tp)[:3, :3] @ p + tf.inv(Tp)[:3, 3]
+        p_part = seam_start_in_part(search, c)
         out += ["[seam]", f"start_near_mm = {_fmt(p_part * 1e3)}"]
     out += ["[weld]", f"spot_mm = {_fmt(c.spot * 1e3)}",
             f"travel_yaw_deg = {math.degrees(c.yaw):.2f}",
@@ -384,10 +389,6 @@ def candidate_values(search: Search, c: Candidate) -> dict[str, object]:
         "weld.torch_roll_deg": round(math.degrees(c.roll), 2) + 0.0,
     }
     if search.closed:
-        s = search.seam_for(c.start)
-        p = s.point(np.array([0.0]))[0]
-        Tp = np.asarray(search.base.parts.T_u_part if search.base.parts is not None
-                        else np.eye(4))
-        p_part = tf.inv(Tp)[:3, :3] @ p + tf.inv(Tp)[:3, 3]
+        p_part = seam_start_in_part(search, c)
         out["seam.start_near_mm"] = [round(float(x) * 1e3, 2) + 0.0 for x in p_part]
     return out
