@@ -100,10 +100,13 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
 
 
 def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_dir: Path,
-                      choice: OutputChoice, remedy_hints: dict | None = None) -> dict:
+                      choice: OutputChoice, remedy_hints: dict | None = None,
+                      model: mujoco.MjModel | None = None) -> dict:
     """Report a plan that could not be completed: the reach check fails with time and cause,
     with the likely remedy (``report.remedy``, the cell's ``remedy_hints``); the joints planned
-    up to the failure go to trajectory.csv and, with plots, plots/. Returns the report."""
+    up to the failure go to trajectory.csv and, with plots, plots/; with ``model`` and the
+    view on, pass.html shows the motion planned up to the failure (:func:`_failed_plan_page`).
+    Returns the report."""
     from .checks.check import Check
     from .report.remedy import remedies, scene_arg
 
@@ -127,8 +130,35 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
 
                 plot_plan_joints(plan, joints, stage.path("plots"),
                                  title=f"planned up to the failure at {f.time:.2f} s")
+            if model is not None and (scene.output.html if choice.html is None else choice.html):
+                _failed_plan_page(stage.path("pass.html"), scene, spec, model, plan, joints,
+                                  checks, report)
         write_report(stage.stage, report, {"scene file": scene.path.name})
         if choice.junit is not None:
             stage.add_file(choice.junit, junit_xml(report))
         stage.commit()
     return report
+
+
+def _failed_plan_page(path: Path, scene: Any, spec: mujoco.MjSpec, model: mujoco.MjModel,
+                      plan: Plan, joints, checks: list, report: dict) -> None:
+    """pass.html of a failed plan: the joints planned up to the failure, shown kinematically
+    (nothing was simulated: the page's qpos are the planned joints on the model's qpos0), with
+    the clearance of the planned samples and the reach check red at the failure's time."""
+    from .checks.evaluate import PassData
+    from .checks.geometry import evaluate_samples
+    from .sim.simulate import joint_qpos_index
+    from .view import write_pass_html
+
+    qidx = joint_qpos_index(model, joints.names)
+    qpos = np.tile(model.qpos0, (len(plan.t), 1))
+    qpos[:, qidx] = plan.q
+    geo = evaluate_samples(model, qidx, plan.q)
+    pd = PassData(t=plan.t, q_plan=plan.q, q_sim=plan.q, geo_plan=geo, geo_sim=geo,
+                  weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
+                  seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
+                  upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel)
+    rec = RunRecord(scene=scene, kind=None, spec=spec, model=model, joints=joints, plan=plan,
+                    q_sim=plan.q, qpos_sim=qpos, pd=pd, checks=checks, report=report,
+                    analysis=None)
+    write_pass_html(path, rec)

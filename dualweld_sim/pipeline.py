@@ -86,7 +86,8 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
     if plan.failure is not None:
         say(f"planning failed at {plan.failure.time:.2f} s: {plan.failure.detail}")
         report = write_failed_plan(scene, cm.spec, plan, joints, out_dir, choice,
-                                   getattr(kind, "remedy_hints", {}))  # report.remedy
+                                   getattr(kind, "remedy_hints", {}),  # report.remedy
+                                   model=cm.model)
         return RunResult(report=report, out_dir=out_dir, timings=timings)
     say(f"planned {plan.t[-1]:.1f} s of motion ({len(plan.t)} samples) in "
         f"{timings['plan_s']:.2f} s")

@@ -349,3 +349,75 @@ def test_html_false_and_no_html_skip_the_page(tmp_path, monkeypatch):
         with pytest.raises(SystemExit):
             cli.main(["run", str(path), "--out", str(tmp_path / "o"), *args])
         assert seen[-1] is want
+
+
+# ------------------------------------------------------------------ a plan that failed
+
+@pytest.fixture(scope="module")
+def failed_plan_run(tmp_path_factory):
+    """Seam 3 at seam 2's placement: the part robot cannot keep one joint branch along arc 1,
+    so planning stops there (tests/test_hard_cases.py) and nothing is simulated."""
+    tmp = tmp_path_factory.mktemp("view_failed")
+    text = resources.bundled_scene("zhang2012_seam2").read_text(encoding="utf-8")
+    text = text.replace("mitre = 2 ", "mitre = 3 ").replace("[-90.0, 0.0, 45.0]",
+                                                            "[-90.0, 0.0, 75.0]")
+    calib = resources.bundled_scene("zhang2012_seam2").parent / "zhang2012_calibration.csv"
+    text = text.replace('"zhang2012_calibration.csv"', json.dumps(str(calib)))
+    path = tmp / "seam3_at_seam2.toml"
+    path.write_text(text, encoding="utf-8")
+    out = tmp / "out"
+    res = pipeline.run(scene.load(str(path)), out, video=False, plots=False, progress=False)
+    return res, out
+
+
+def test_failed_plan_page_shows_the_motion_up_to_the_failure(failed_plan_run):
+    res, out = failed_plan_run
+    f = res.report["failure"]
+    assert res.report["failed_checks"] == ["reach"] and f["segment"] == "weld_arc1"
+    d = read_view_data(out / "pass.html")
+    a = d["arrays"]
+    _, traj = _table(out / "trajectory.csv")
+    # the frames are the samples planned up to the failure, the planned joints as qpos
+    assert a["t"][-1] == pytest.approx(traj[-1, 0], abs=1e-4) and a["t"][-1] < f["time_s"]
+    model = mujoco.MjModel.from_xml_path(str(out / "model.xml"))
+    names = _table(out / "trajectory.csv")[0][1:]
+    cols = [model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in names]
+    stride = d["frames"]["stride"]
+    np.testing.assert_allclose(a["qpos"][:, cols], traj[::stride, 1:][:len(a["qpos"])],
+                               atol=1e-6)
+    reach = next(c for c in d["checks"] if c["name"] == "reach")
+    assert reach["passed"] is False and reach["spans"] == [[f["time_s"], f["time_s"]]]
+    assert not d["passed"] and d["failed_checks"] == ["reach"]
+
+
+def test_failed_plan_page_in_the_browser(failed_plan_run, tmp_path_factory):
+    """The page of a failed plan opens without errors, draws the cell, and its reach check
+    turns red at the failure's time, not before."""
+    sync_playwright = _playwright()
+    res, out = failed_plan_run
+    f = res.report["failure"]
+    art = _artifacts(tmp_path_factory)
+    errors = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport=VIEWPORT)
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file://")
+                   else r.abort())
+        page.goto((out / "pass.html").resolve().as_uri())
+        page.wait_for_selector("body[data-ready='1']", state="attached", timeout=120_000)
+        v = "window.dualweldView"
+        before = {s["name"]: s for s in page.evaluate(f"{v}.statusAt({f['time_s'] - 1.0})")}
+        at = {s["name"]: s for s in page.evaluate(f"{v}.statusAt({f['time_s']})")}
+        assert before["reach"]["failing"] is False and at["reach"]["failing"] is True
+        assert [s[2] for s in page.evaluate(f"{v}.failSpans()")].count("reach") == 1
+        page.evaluate(f"{v}.setTime({f['time_s']})")
+        png = page.screenshot()
+        (art / "failed_plan_at_failure.png").write_bytes(png)
+        x, y, w, h = (int(round(c)) for c in page.evaluate(f"{v}.canvasRect()"))
+        flat = _png(png)[y:y + h, x:x + w].reshape(-1, 3)
+        browser.close()
+    assert not errors, errors
+    assert len(np.unique(flat // 8, axis=0)) > 100 and flat.std(axis=0).mean() > 20

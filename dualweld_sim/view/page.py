@@ -53,7 +53,10 @@ def view_data(rec: Any) -> dict[str, Any]:
     n = len(plan.t)
     stride = max(1, math.ceil(n / MAX_FRAMES))
     rows = np.r_[np.arange(0, n, stride), n - 1] if (n - 1) % stride else np.arange(0, n, stride)
-    series = check_series(pd, rec.scene.limits, rec.report["metrics"].get("collisions", []))
+    named = {c["name"] for c in rec.report["checks"]}   # only what the report checks is red
+    series = [s for s in check_series(pd, rec.scene.limits,
+                                      rec.report["metrics"].get("collisions", []))
+              if s.name in named]
     by_name = {s.name: (k, s) for k, s in enumerate(series)}
     checks = []
     for c in rec.report["checks"]:
@@ -65,6 +68,10 @@ def view_data(rec: Any) -> dict[str, Any]:
             item.update(series=str(k), lower_bound=s.lower_bound, limit=s.limit,
                         spans=fail_spans(plan.t, s.fails))
             arrays[f"check_{k}"] = s.values[rows].astype(np.float32)
+        elif not c["passed"] and c["worst_time_s"] is not None:
+            # a check with no per-sample values (e.g. reach where planning stopped): its worst
+            # time is a span of its own, to jump to
+            item["spans"] = [(float(c["worst_time_s"]), float(c["worst_time_s"]))]
         checks.append(item)
     m = len(plan.seam_p)
     w = plan.weld_index

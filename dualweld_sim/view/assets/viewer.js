@@ -390,7 +390,9 @@
       const v = arr ? arr[i] : NaN;
       return {name: c.name, value: v, limit: c.limit, unit: c.unit, passed: c.passed,
               sampled: !!arr, evaluated: arr ? !Number.isNaN(v) : false,
-              failing: arr ? failingAt(c, t) : !c.passed};
+              // unsampled: failing from its worst time on (as the MP4's overlay)
+              failing: arr ? failingAt(c, t) : !c.passed &&
+                (c.worst_time_s == null || t >= c.worst_time_s - 1e-9)};
     });
   }
 

@@ -102,11 +102,25 @@ def failed_plan(ctx: PassContext, failure: PlanFailure, notes: list[str],
                 q1_weld: np.ndarray | None = None,
                 partial: list[tuple[int, np.ndarray]] = ()) -> Plan:
     """The plan returned on ``failure``: for a weld arc's failure with r1 at q1_weld (6,), the
-    welds as tracked up to it (weld time only), else a single sample at zero."""
+    welds as tracked up to it (weld time only), else a single sample at zero. The seam is
+    the whole seam of the pass (every arc, work frame), so the view shows what was to be
+    welded; weld_index marks the samples tracked, seam_time is NaN where nothing welded."""
     t, q, segments = np.zeros(1), np.zeros((1, 12)), []
     if failure.segment.startswith("weld_arc") and q1_weld is not None:
         t, q, segments = _partial_welds(q1_weld, list(partial), ctx.dt)
-    return zhang_plan(t=t, q=q, segments=segments, weld_index=np.full(len(t), -1),
-                      seam_p=np.zeros((0, 3)), seam_t=np.zeros((0, 3)), seam_n=np.zeros((0, 3)),
-                      seam_time=np.zeros(0), T_R1_T1=ctx.T_R1_T1, torch_angles=ctx.angles,
-                      spot=ctx.spot, failure=failure, notes=notes)
+    arcs = list(ctx.arcs)
+    start = dict(zip((a.k for a in arcs),
+                     np.cumsum([0] + [len(a.frames.p) for a in arcs[:-1]]).tolist()))
+    weld_index = np.full(len(t), -1)
+    seam_time = np.full(sum(len(a.frames.p) for a in arcs), np.nan)
+    for seg in segments:
+        k = int(seg.name.removeprefix("weld_arc"))
+        rows = np.arange(seg.i0, seg.i1 + 1)
+        weld_index[rows] = start[k] + np.arange(len(rows))
+        seam_time[weld_index[rows]] = t[rows]
+    seam = [np.concatenate([getattr(a.frames, c) for a in arcs]) if arcs else np.zeros((0, 3))
+            for c in ("p", "t", "n")]
+    return zhang_plan(t=t, q=q, segments=segments, weld_index=weld_index, seam_p=seam[0],
+                      seam_t=seam[1], seam_n=seam[2], seam_time=seam_time,
+                      T_R1_T1=ctx.T_R1_T1, torch_angles=ctx.angles, spot=ctx.spot,
+                      failure=failure, notes=notes)
