@@ -302,7 +302,7 @@
   {  // the seam as a line (at most ~800 vertices), cyan, red where a sample fails
     const step = Math.max(1, Math.ceil(nseam / 800)), idx = [];
     for (let k = 0; k < nseam; k += step) idx.push(k);
-    if (idx[idx.length - 1] !== nseam - 1) idx.push(nseam - 1);
+    if (nseam && idx[idx.length - 1] !== nseam - 1) idx.push(nseam - 1);
     const pos = new Float32Array(3 * idx.length), col = new Float32Array(3 * idx.length);
     idx.forEach((k, i) => {
       lifted(k, pos, i);
