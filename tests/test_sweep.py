@@ -195,3 +195,49 @@ def test_failing_scene_hint_names_the_search_command():
     assert hint("scenes/x.toml", "zhang2012") == \
         "  hint: search a placement for it: dualweld sweep --search scenes/x.toml --out search_x"
     assert hint("y.toml", "my2019_positioner") is None
+
+
+def _report(passed: bool, clearance: float) -> dict:
+    return {"report": {"passed": passed, "failed_checks": [] if passed else ["reach"],
+                       "metrics": {"min_clearance_mm": clearance}}}
+
+
+def test_results_csv_grows_in_case_order_as_cases_arrive(tmp_path):
+    """results.csv after each case: the rows done so far in case order, so the file at the
+    end is the same bytes whatever order the cases arrived in; nothing left beside it."""
+    cs = cases.resolve(spec.read(_sweep(tmp_path, MC)))
+    res = {c.id: _report(i % 2 == 0, 10.0 + i) for i, c in enumerate(cs)}
+    full = tmp_path / "full.csv"
+    results.write_csv(full, [results.row(c.index, c.id, c.values, res[c.id]) for c in cs])
+    out = tmp_path / "results.csv"
+    w = results.CsvWriter(out, cs)
+    done: dict[str, dict] = {}
+    for k in (3, 0, 4, 1, 2):
+        done[cs[k].id] = res[cs[k].id]
+        w.next_t = -math.inf   # as when the cases are seconds apart
+        w.update(done)
+        lines = out.read_text(encoding="utf-8").splitlines()
+        assert [int(ln.split(",")[0]) for ln in lines[1:]] == sorted(
+            i for i in range(5) if cs[i].id in done)
+    assert out.read_bytes() == full.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full.csv", "results.csv", "sw.toml"]
+
+
+def test_resumed_sweep_counts_the_failures_already_on_disk(tmp_path, capsys):
+    """Every case cached (2 of 5 failed, one of them an error): the resume says so, and the
+    progress line counts them, before and after more cases arrive."""
+    from dualweld_sim.sweep import engine, run
+
+    cs = cases.resolve(spec.read(_sweep(tmp_path, MC)))
+    out = tmp_path / "out"
+    for i, c in enumerate(cs):
+        run.store(out, c.id, {"error": "boom"} if i == 4 else _report(i != 1, 9.0))
+    seen = []
+    done = run.run_cases(None, out, cs, 60.0, on_done=lambda d: seen.append(len(d)))
+    assert len(done) == 5 and seen == [5]
+    err = capsys.readouterr().err
+    assert f"sweep: 5 cases already done in {out / 'cases'} (2 failed)" in err
+    p = engine.Progress(7, cached=5, cached_failed=2)
+    assert p.line().startswith("sweep: 5/7 done, 2 failed, 2 remaining")
+    p.add(True)
+    assert p.line().startswith("sweep: 6/7 done, 3 failed, 1 remaining")

@@ -79,8 +79,11 @@ class Progress:
     """``sweep: 12/64 done, 1 failed, 52 remaining, 35 s, about 2 min 10 s left`` on stderr,
     at most every ``every_s`` seconds and at the end."""
 
-    def __init__(self, total: int, cached: int = 0, every_s: float = 2.0, label: str = "sweep"):
-        self.total, self.done, self.failed = total, cached, 0
+    def __init__(self, total: int, cached: int = 0, every_s: float = 2.0, label: str = "sweep",
+                 cached_failed: int = 0):
+        # the cases already on disk (a resumed sweep) count as done, and their failures as
+        # failed
+        self.total, self.done, self.failed = total, cached, cached_failed
         self.cached = cached
         self.t0 = time.perf_counter()
         self.every_s, self.last = every_s, -1e9
@@ -119,6 +122,8 @@ def run_tasks(c: Any, fn: Callable[..., dict], items: Sequence[tuple[str, tuple]
     ``on_result(key, result)`` as it arrives. A task Dask gives up on (a worker died under it
     too often, a result that cannot be read) becomes ``{"error": ...}``; a result saying
     ``hung`` gets its worker restarted."""
+    if not items:   # everything cached: no client needed
+        return
     from distributed import as_completed
 
     futs = {}

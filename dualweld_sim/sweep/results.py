@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import os
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -84,9 +85,45 @@ def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: _cell(r.get(k, "")) for k in cols})
-    tmp = path.with_suffix(".csv.tmp")
-    tmp.write_text(buf.getvalue(), encoding="utf-8")
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(buf.getvalue())
+        f.flush()
+        os.fsync(f.fileno())
     tmp.replace(path)
+
+
+class CsvWriter:
+    """results.csv kept up to date while a sweep runs: the rows of the cases done so far, in
+    case order (so the file at the end is the same whatever order the cases arrived in), each
+    time rewritten whole to a temporary file that is renamed over it. It is rewritten after
+    every case unless rewriting takes more than a tenth of the time between cases (a sweep of
+    many fast cases): then at most once per ten rewrite times, and by ``flush`` at the end."""
+
+    def __init__(self, path: Path, cases: list):
+        self.path, self.cases = path, cases
+        self.done: dict[str, dict] = {}
+        self.next_t, self.pending = -math.inf, False
+
+    def rows(self, done: dict[str, dict] | None = None) -> list[dict[str, Any]]:
+        done = self.done if done is None else done
+        return [row(k.index, k.id, k.values, done[k.id]) for k in self.cases if k.id in done]
+
+    def update(self, done: dict[str, dict]) -> None:
+        """The results so far (by id): written now, or later if the last write was recent."""
+        import time
+
+        self.done, self.pending = done, True
+        t0 = time.monotonic()
+        if t0 >= self.next_t:
+            self.flush()
+            self.next_t = t0 + 10.0 * (time.monotonic() - t0)
+
+    def flush(self) -> list[dict[str, Any]]:
+        rs = self.rows()
+        write_csv(self.path, rs)
+        self.pending = False
+        return rs
 
 
 # ----------------------------------------------------------------------------- summary

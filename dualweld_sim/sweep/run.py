@@ -12,6 +12,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from . import cases as cases_mod
@@ -57,8 +58,10 @@ def write_scene(out: Path, case: cases_mod.Case) -> Path:
 
 
 def run_cases(c: Any, out: Path, todo: list[cases_mod.Case], timeout_s: float,
-              label: str = "sweep") -> dict[str, dict]:
-    """Run the cases not cached yet; every case's result by id."""
+              label: str = "sweep",
+              on_done: Callable[[dict[str, dict]], None] | None = None) -> dict[str, dict]:
+    """Run the cases not cached yet; every case's result by id. ``on_done(done)`` is called
+    with the results so far (by id) once the cached ones are read and after every case."""
     done: dict[str, dict] = {}
     fresh: list[cases_mod.Case] = []
     seen: set[str] = set()
@@ -72,13 +75,20 @@ def run_cases(c: Any, out: Path, todo: list[cases_mod.Case], timeout_s: float,
             done[case.id] = r
         else:
             fresh.append(case)
-    prog = engine.Progress(len(done) + len(fresh), cached=len(done), label=label)
+    n_failed = sum(_failed(r) for r in done.values())
+    prog = engine.Progress(len(done) + len(fresh), cached=len(done), label=label,
+                           cached_failed=n_failed)
     if done:
-        sys.stderr.write(f"{label}: {len(done)} cases already done in {out / 'cases'}\n")
+        sys.stderr.write(f"{label}: {len(done)} cases already done in {out / 'cases'} "
+                         f"({n_failed} failed)\n")
+    if on_done is not None:
+        on_done(done)
 
     def on_result(case_id: str, res: dict) -> None:
         store(out, case_id, res)
         done[case_id] = res
+        if on_done is not None:
+            on_done(done)
 
     from .worker import run_case
 
@@ -101,9 +111,11 @@ def run_sweep(spec: SweepSpec, out: Path, scheduler: str | None, workers: int | 
         nw = engine.n_workers(c)
         sys.stderr.write(f"sweep: {len(all_cases)} cases of {spec.scene} ({spec.kind}) on "
                          f"{nw} worker{'s' if nw != 1 else ''} ({c.scheduler.address})\n")
-        done = run_cases(c, out, all_cases, spec.timeout_s)
-    rows = [results.row(k.index, k.id, k.values, done[k.id]) for k in all_cases]
-    results.write_csv(out / "results.csv", rows)
+        csv_out = results.CsvWriter(out / "results.csv", all_cases)
+        try:
+            run_cases(c, out, all_cases, spec.timeout_s, on_done=csv_out.update)
+        finally:   # interrupted too: the rows of every case that finished
+            rows = csv_out.flush()
     vcols = list(results.value_columns(all_cases[0].values)) if all_cases else []
     s = results.summarize(rows, vcols)
     plots = results.write_plots(out, rows, s)
