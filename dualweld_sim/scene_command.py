@@ -1,7 +1,10 @@
 """``dualweld scene check SCENE [--json]``: validate a scene and print what it resolves to.
 
 No planning and no simulation: the robots and their IK method, the tools, the frames, the
-workpiece, the seam with its length and the number of weld samples, the output settings.
+workpiece, the seam with its length and the number of weld samples, the output settings. A cell
+kind with a ``placement_problem(task)`` (the two-robot cell: its planner's kinematic first steps,
+no clearance) says when the scene's placement cannot plan; that is a warning, and the command
+that would search a placement for the scene is printed.
 """
 from __future__ import annotations
 
@@ -37,6 +40,10 @@ def describe(sc) -> dict:
          "models": models,
          "output": {"video": sc.output.video, "size": [sc.output.width, sc.output.height],
                     "fps": sc.output.fps, "plots": sc.output.plots}}
+    problem = getattr(kind, "placement_problem", None)
+    why = problem(sc) if problem is not None else None
+    if why:
+        d["placement_problem"] = why
     d["warnings"] = warnings(d)
     return d
 
@@ -50,7 +57,10 @@ def warnings(d: dict) -> list[str]:
     speed = seam.get("speed_mm_s") if isinstance(seam, dict) else None
     w = None if speed is None else speed_warning(float(speed),
                                                  seam.get("max_speed_mm_s"))
-    return [w] if w else []
+    out = [w] if w else []
+    if d.get("placement_problem"):
+        out.append(f"the scene's placement cannot plan: {d['placement_problem']}")
+    return out
 
 
 def _text(d: dict, indent: str = "") -> list[str]:
@@ -90,4 +100,10 @@ def check(args: argparse.Namespace) -> int:
     else:
         verdict = "valid" if not d["warnings"] else f"valid, {len(d['warnings'])} warning(s)"
         sys.stdout.write(f"{args.scene}: {verdict}\n" + "\n".join(_text(d)) + "\n")
+    if d.get("placement_problem"):
+        from .sweep.search import hint
+
+        line = hint(args.scene, d["cell"])
+        if line:
+            (sys.stderr if args.json else sys.stdout).write(line + "\n")
     return 0

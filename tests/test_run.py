@@ -121,6 +121,10 @@ def test_r2_too_close_fails_with_exit_1_and_names_the_geoms(tmp_path, capsys):
     # report and on stderr with the command to run
     assert "start pose" in rep["remedies"][0] and "scripts/place_seam.py" in rep["remedies"][0]
     assert "likely remedy: " + rep["remedies"][0] in cap.err
+    # and the sweep command that searches a placement for it
+    scene_file = HERE / "scenes" / "r2_too_close.toml"
+    assert f"hint: search a placement for it: dualweld sweep --search {scene_file} " \
+        "--out search_r2_too_close" in cap.out
     md = (tmp_path / "report.md").read_text()
     assert md.index("## Likely remedy") < md.index("## Checks")
 

@@ -2,6 +2,7 @@
 Wilson interval, the rows, a case run in-process (error and timeout rows), the search hint."""
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import tomllib
@@ -241,3 +242,26 @@ def test_resumed_sweep_counts_the_failures_already_on_disk(tmp_path, capsys):
     assert p.line().startswith("sweep: 5/7 done, 2 failed, 2 remaining")
     p.add(True)
     assert p.line().startswith("sweep: 6/7 done, 3 failed, 1 remaining")
+
+
+def test_scene_check_of_a_placement_that_cannot_plan_suggests_the_search(tmp_path, capsys):
+    """Seam 3 with seam 2's placement (docs/zhang2012.md: no continuous r2 branch at 10.9 s
+    of arc 1) is valid but warned, with the search command; seam 2 itself is not warned."""
+    from dualweld_sim.cli import main
+
+    src = (resources.scenes_dir() / "zhang2012_seam2.toml")
+    shutil.copy(src.parent / "zhang2012_calibration.csv", tmp_path)
+    p = tmp_path / "seam3_at_seam2.toml"
+    text = src.read_text(encoding="utf-8")
+    p.write_text(text.replace("mitre = 2", "mitre = 3").replace(
+        "T2_in_u_rpy_deg = [-90.0, 0.0, 45.0]", "T2_in_u_rpy_deg = [-90.0, 0.0, 75.0]"),
+        encoding="utf-8")
+    assert main(["scene", "check", str(p)]) == 0
+    cap = capsys.readouterr()
+    assert ": valid, 1 warning(s)\n" in cap.out
+    assert "placement cannot plan: planning stops at 10.90 s of welding (weld_arc1, " \
+           "branch_jump)" in cap.out
+    assert hint(str(p), "zhang2012") + "\n" in cap.out
+    assert main(["scene", "check", str(src), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert "placement_problem" not in d and d["warnings"] == []

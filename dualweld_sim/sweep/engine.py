@@ -117,18 +117,32 @@ def _dur(s: float) -> str:
 
 def run_tasks(c: Any, fn: Callable[..., dict], items: Sequence[tuple[str, tuple]],
               on_result: Callable[[str, dict], None], progress: Progress | None = None,
-              failed: Callable[[dict], bool] = lambda r: "error" in r) -> None:
-    """Submit ``fn(*args)`` for every ``(key, args)`` (keys unique) and hand each result to
+              failed: Callable[[dict], bool] = lambda r: "error" in r,
+              priority: int = 0) -> None:
+    """Submit ``fn(*args)`` for every ``(key, args)`` (keys unique; Dask runs higher
+    ``priority`` first) and hand each result to
     ``on_result(key, result)`` as it arrives. A task Dask gives up on (a worker died under it
     too often, a result that cannot be read) becomes ``{"error": ...}``; a result saying
     ``hung`` gets its worker restarted."""
     if not items:   # everything cached: no client needed
         return
+    collect(c, submit(c, fn, items, priority), on_result, progress, failed)
+
+
+def submit(c: Any, fn: Callable[..., dict], items: Sequence[tuple[str, tuple]],
+           priority: int = 0) -> dict:
+    """Submit ``fn(*args)`` for every ``(key, args)``: {future: key}, for ``collect``."""
+    return {c.submit(fn, *args, key=f"dualweld-{key}", pure=False, priority=priority): key
+            for key, args in items}
+
+
+def collect(c: Any, futs: dict, on_result: Callable[[str, dict], None],
+            progress: Progress | None = None,
+            failed: Callable[[dict], bool] = lambda r: "error" in r) -> None:
+    """Wait for the futures of ``submit``, handing each result to ``on_result`` as it arrives
+    (errors and hung cases as in ``run_tasks``)."""
     from distributed import as_completed
 
-    futs = {}
-    for key, args in items:
-        futs[c.submit(fn, *args, key=f"dualweld-{key}", pure=False)] = key
     for fut in as_completed(list(futs)):
         key = futs[fut]
         try:

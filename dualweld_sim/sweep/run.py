@@ -59,9 +59,11 @@ def write_scene(out: Path, case: cases_mod.Case) -> Path:
 
 def run_cases(c: Any, out: Path, todo: list[cases_mod.Case], timeout_s: float,
               label: str = "sweep",
-              on_done: Callable[[dict[str, dict]], None] | None = None) -> dict[str, dict]:
+              on_done: Callable[[dict[str, dict]], None] | None = None,
+              priority: int = 0) -> dict[str, dict]:
     """Run the cases not cached yet; every case's result by id. ``on_done(done)`` is called
-    with the results so far (by id) once the cached ones are read and after every case."""
+    with the results so far (by id) once the cached ones are read and after every case;
+    ``priority`` puts the cases ahead of (> 0) other work on the cluster."""
     done: dict[str, dict] = {}
     fresh: list[cases_mod.Case] = []
     seen: set[str] = set()
@@ -93,7 +95,7 @@ def run_cases(c: Any, out: Path, todo: list[cases_mod.Case], timeout_s: float,
     from .worker import run_case
 
     engine.run_tasks(c, run_case, [(f.id, (f.id, f.text, timeout_s)) for f in fresh],
-                     on_result, prog, failed=_failed)
+                     on_result, prog, failed=_failed, priority=priority)
     return done
 
 

@@ -117,6 +117,13 @@ class ZhangCell:
 
         return describe(task)
 
+    def placement_problem(self, task: ZhangScene) -> str | None:
+        """Why the scene's placement cannot plan, by kinematics alone (``scene check``), or
+        None."""
+        from .placement import placement_problem
+
+        return placement_problem(task)
+
 
 def _check_arms(model: mujoco.MjModel, task: ZhangScene) -> None:
     """Each arm of the model is the scene's robot: its flange site against that robot's FK

@@ -6,8 +6,11 @@ cheapest first: r1 reaches the spot; r2 reaches 48 samples of the seam; the plan
 (``cells/zhang2012/planner.plan_pass`` with the MuJoCo clearance probe) plans the whole pass;
 then the planned pass's clearances (every category, every ``every``-th sample), joint speed and
 acceleration ratios and joint range margin. Score: a failed stage gives a negative score growing
-with how far it got; a planned pass scores its smallest clearance (capped at 30 mm) plus a tenth
-of the robots' own clearances, minus penalties for speed or acceleration ratios above 1.
+with how far it got (r2: the share of seam samples reached; the planner: the share of the
+welding time planned before it stopped); a planned pass scores its smallest clearance (capped
+at 30 mm) plus a tenth of the robots' own clearances, minus penalties for speed or acceleration
+ratios above 1. ``SearchOptions.retreats = False`` plans without r1's out-of-the-way moves
+(quicker where nothing clears; a candidate that passes is planned the same either way).
 :func:`candidate_values` gives a candidate as the scene keys to write (rounded to 0.01 mm / deg,
 what is verified). Units: m and rad inside; mm and deg only in the scene keys.
 """
@@ -58,6 +61,9 @@ class SearchOptions:
     guided: bool = True
     every: int = 4
     clearance_reserve_mm: float = 1.0
+    #: plan with r1's out-of-the-way moves (the planner's last resort, slow to probe when
+    #: nothing clears); without them a candidate that passes is planned the same either way
+    retreats: bool = True
 
 
 #: clearance above which a candidate gains nothing more (m)
@@ -138,6 +144,14 @@ class Search:
         self.hi = np.asarray(args.spot_hi_mm) * 1e-3
 
     # ------------------------------------------------------------------ candidate -> scene
+    def scene_candidate(self) -> Candidate:
+        """The scene's own placement as a candidate: its spot, travel yaw, torch roll, its grip
+        unturned (the search's grip, ``grip_xyz_mm`` / ``grip_rpy_deg`` if given), the loop's
+        own start."""
+        w = self.base.weld
+        return Candidate(spot=np.asarray(w.spot, float), yaw=wrap(w.travel_yaw),
+                         roll=wrap(w.torch_roll), grip=0.0, flip=0, start=0.0, slide=0.0)
+
     def grip_axis(self) -> np.ndarray:
         """The gripped section's axis in T2: T2's y axis for a mesh part (the jaws straddle the
         section whose axis runs along T2 y); for the bent pipe the axis of the straight extension
@@ -217,9 +231,11 @@ class Search:
             return Result(c, -4.0, "r1_reach", detail="the torch robot cannot hold the torch")
         seam = seam_model(sc)
         n_each = max(2, REACH_SAMPLES // len(w.arcs))
+        lengths = [resample_arclength(seam.arc(k), s_query=np.array([0.0, 1e9])).length
+                   for k in w.arcs]
         T_u = np.concatenate([work_frame_poses(spot, resample_arclength(
-            seam.arc(k), s_query=np.linspace(0.0, 1.0, n_each) * resample_arclength(
-                seam.arc(k), s_query=np.array([0.0, 1e9])).length)) for k in w.arcs])
+            seam.arc(k), s_query=np.linspace(0.0, 1.0, n_each) * L))
+            for k, L in zip(w.arcs, lengths)])
         T2 = tf.inv(sc.T_R1_R2) @ T_u @ tf.inv(sc.T_T2_u) @ tf.inv(sc.T_E2_T2)
         q, reach = arm2.ik_branches(T2)
         ok = np.any(reach & arm2.in_range(q), axis=-1)
@@ -227,12 +243,15 @@ class Search:
             return Result(c, -3.0 + 0.9 * ok.mean(), "r2_reach",
                           detail=f"r2 reaches {ok.mean():.0%} of the seam samples")
         self.set_grip(c)
-        plan = plan_pass(sc, arm, clearance=self.probe, arm2=arm2)
+        plan = plan_pass(sc, arm, clearance=self.probe, arm2=arm2, retreats=self.args.retreats)
         if plan.failure is not None:
+            # how much of the welding was planned: the failure's time counts welding only
+            # (each arc length / speed plus one ramp time, planning.timing.weld_profile)
             f = plan.failure
-            seg = [k for k in w.arcs if f.segment.endswith(f"arc{k}")]
-            done = (w.arcs.index(seg[0]) if seg else 0) / len(w.arcs)
-            return Result(c, -2.0 + 0.9 * done, "plan", detail=f"{f.segment}: {f.cause}")
+            weld_s = sum(L / w.speed + w.ramp for L in lengths)
+            done = min(max(f.time / weld_s, 0.0), 1.0) if weld_s > 0 else 0.0
+            return Result(c, -2.0 + 0.9 * done, "plan",
+                          detail=f"{f.segment}: {f.cause} at {f.time:.1f} s of welding")
         dt = sc.motion.dt
         qd = np.diff(plan.q, axis=0) / dt
         vmax = np.concatenate([arm.limits.max_speed, arm2.limits.max_speed])
@@ -392,3 +411,22 @@ def candidate_values(search: Search, c: Candidate) -> dict[str, object]:
         p_part = seam_start_in_part(search, c)
         out["seam.start_near_mm"] = [round(float(x) * 1e3, 2) + 0.0 for x in p_part]
     return out
+
+
+def placement_problem(sc) -> str | None:
+    """What keeps the scene's own placement from a pass, by kinematics alone (the planner's
+    first steps without the clearance probe: no model, no simulation): the torch robot cannot
+    hold the torch at the spot, or the part robot has no continuous track of some arc. One
+    line, or None when both are fine (a run can still fail on clearance or speed)."""
+    from .planner import choose_r1_branch, pass_context, r2_track_options
+    from .planner.failure import r1_failure, r2_failure
+
+    arm, arm2 = sc.arms
+    ctx = pass_context(sc, arm, arm2)
+    r1 = choose_r1_branch(ctx, arm, None, arm2)
+    if r1 is None:
+        return r1_failure(ctx, arm).detail
+    if len(r2_track_options(ctx, arm2, None, r1.q[-1])) < len(ctx.arcs):
+        f, _ = r2_failure(ctx, arm2, sc.seam_index)
+        return f"planning stops at {f.time:.2f} s of welding ({f.segment}, {f.cause}): {f.detail}"
+    return None

@@ -55,7 +55,7 @@ log = logging.getLogger(__name__)
 
 def plan_pass(scene: Scene, arm: Arm,
               clearance: Callable[[np.ndarray], float] | None = None,
-              arm2: Arm | None = None) -> Plan:
+              arm2: Arm | None = None, retreats: bool = True) -> Plan:
     """Plan the coordinated pass of ``scene`` for r1 = ``arm`` (the torch) and r2 = ``arm2``
     (the part; default a second ``arm``).
 
@@ -65,6 +65,8 @@ def plan_pass(scene: Scene, arm: Arm,
     sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin. Only if no
     combination's moves all clear with r1 lifted, a move may be made with r1 out of the way
     (``r1_retreat_<tag>``, the move, ``r1_return_<tag>``; see ``RETREAT_TURNS_DEG``).
+    ``retreats=False`` leaves that last resort out (the placement search's quick scoring): a
+    plan whose plain moves all clear is the same either way.
     """
     arm2 = arm if arm2 is None else arm2
     ctx = pass_context(scene, arm, arm2)
@@ -85,7 +87,7 @@ def plan_pass(scene: Scene, arm: Arm,
     moves = MoveProbe(ctx, arm, clearance, home1, q1_app[0]) if clearance is not None else None
     choice = choose_tracks(options, arm2.weights, ctx.home2,
                            moves.move_ok if moves is not None else None,
-                           alt_ok=moves.retreat_ok if moves is not None else None)
+                           alt_ok=moves.retreat_ok if moves is not None and retreats else None)
     if choice.alt:
         notes.append("some joint-space move of the part robot keeps the clearance only with "
                      "the torch robot out of the way (r1_retreat_* / r1_return_* segments)")
