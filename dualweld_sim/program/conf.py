@@ -41,11 +41,30 @@ def quadrant(angle: np.ndarray) -> np.ndarray:
     return np.floor(np.asarray(angle, dtype=float) / (np.pi / 2) + 1e-12).astype(int)
 
 
-def abb_confdata(chain: DHChain, q: np.ndarray) -> tuple[int, int, int, int]:
-    """[cf1, cf4, cf6, cfx] of one joint vector q (6,) rad."""
-    b = branch_bits(chain, q)
+def abb_confdata(chain: DHChain, q: np.ndarray, table: BranchTable | None = None
+                 ) -> tuple[int, int, int, int]:
+    """[cf1, cf4, cf6, cfx] of one joint vector q (6,) rad (its bits from ``table`` if given)."""
+    b = branch_bits(chain, q) if table is None else table(q)
     cfx = int(4 * b[0] + 2 * b[1] + b[2])
     return int(quadrant(q[0])), int(quadrant(q[3])), int(quadrant(q[5])), cfx
+
+
+class BranchTable:
+    """Branch bits of many joint vectors computed at once (one batched forward kinematics):
+    ``table(q)`` gives :func:`branch_bits` of a q (6,) given at construction, and computes any
+    other on the spot. The writers build one per program, so that each target's confdata does
+    not cost a forward kinematics of its own."""
+
+    def __init__(self, chain: DHChain, Q: np.ndarray):
+        self.chain = chain
+        Q = np.asarray(Q, dtype=float).reshape(-1, 6)
+        bits = branch_bits(chain, Q) if len(Q) else np.zeros((0, 3), dtype=int)
+        self._bits = {q.tobytes(): b for q, b in zip(Q, bits)}
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        b = self._bits.get(q.tobytes())
+        return branch_bits(self.chain, q) if b is None else b
 
 
 def bits_of_cfx(cfx: int) -> tuple[int, int, int]:
@@ -53,9 +72,10 @@ def bits_of_cfx(cfx: int) -> tuple[int, int, int]:
     return (cfx >> 2) & 1, (cfx >> 1) & 1, cfx & 1
 
 
-def kuka_status_turn(chain: DHChain, q: np.ndarray) -> tuple[int, int]:
-    """(S, T) of one joint vector q (6,) rad."""
-    b = branch_bits(chain, q)
+def kuka_status_turn(chain: DHChain, q: np.ndarray, table: BranchTable | None = None
+                     ) -> tuple[int, int]:
+    """(S, T) of one joint vector q (6,) rad (its bits from ``table`` if given)."""
+    b = branch_bits(chain, q) if table is None else table(q)
     s = int(b[0] + 2 * b[1] + 4 * b[2])
     t = int(sum(1 << k for k in range(6) if q[k] < 0.0))
     return s, t

@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from .. import transforms as tf
 from ..planning.timing import QUINTIC_PEAK_VEL, line_profile, weld_profile
@@ -92,22 +92,34 @@ class _Path:
         return float(tf.rotation_angle(self.T0[:3, :3].T @ self.T1[:3, :3]))
 
     def at(self, lam: np.ndarray) -> np.ndarray:
+        """Poses (K, 4, 4) at path fractions lam (K,): the orientation R0 exp(lam w) with
+        w = log(R0^T R1) (the slerp), on a circle relative to the path frame."""
         lam = np.asarray(lam, dtype=float)
         out = np.tile(np.eye(4), (len(lam), 1, 1))
-        R0 = Rotation.from_matrix(self.T0[:3, :3])
+        R0 = self.T0[:3, :3]
         if self.circ is None:
             out[:, :3, 3] = self.T0[:3, 3] + lam[:, None] * (self.T1[:3, 3] - self.T0[:3, 3])
-            s = Slerp([0.0, 1.0], Rotation.concatenate([R0, Rotation.from_matrix(
-                self.T1[:3, :3])]))
-            out[:, :3, :3] = s(lam).as_matrix()
+            w = Rotation.from_matrix(R0.T @ self.T1[:3, :3]).as_rotvec()
+            out[:, :3, :3] = R0 @ _exp(lam[:, None] * w)
             return out
         c, n, r, e1, e2, ang = self.circ
         phi = lam * ang
         out[:, :3, 3] = c + r * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
-        back = Rotation.from_rotvec(-ang * n) * Rotation.from_matrix(self.T1[:3, :3])
-        s = Slerp([0.0, 1.0], Rotation.concatenate([R0, back]))
-        out[:, :3, :3] = (Rotation.from_rotvec(phi[:, None] * n) * s(lam)).as_matrix()
+        back = _exp((-ang * n)[None])[0] @ self.T1[:3, :3]
+        w = Rotation.from_matrix(R0.T @ back).as_rotvec()
+        out[:, :3, :3] = _exp(phi[:, None] * n) @ R0 @ _exp(lam[:, None] * w)
         return out
+
+
+def _exp(W: np.ndarray) -> np.ndarray:
+    """Rotation matrices (K, 3, 3) of rotation vectors W (K, 3) rad (Rodrigues)."""
+    th = np.linalg.norm(W, axis=1)
+    k = W / np.where(th > 1e-300, th, 1.0)[:, None]
+    K = np.zeros((len(W), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
+    return np.eye(3) + s * K + c1 * (K @ K)
 
 
 def _steps(prog: ReadProgram) -> list[tuple[ReadMove, ...]]:

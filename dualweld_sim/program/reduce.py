@@ -28,10 +28,12 @@ def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton products a b of quaternions (..., 4) (x, y, z, w)."""
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw,
-                     aw * bw - ax * bx - ay * by - az * bz], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -155,20 +157,22 @@ class PathSamples:
         return d[key]
 
 
-def _linear_ok(P: np.ndarray, Q: np.ndarray, a: int, b: int, lam: np.ndarray, tol: float,
-               tol_angle: float) -> bool:
-    """Samples a+1..b-1 of positions P and quaternions Q within tolerance of the straight
-    move a -> b at fractions lam."""
+def _line_ok(P: np.ndarray, a: int, b: int, lam: np.ndarray, tol: float) -> bool:
+    """Positions P of samples a+1..b-1 within ``tol`` of the straight move a -> b at lam."""
     line = P[a] + lam[:, None] * (P[b] - P[a])
-    if np.any(np.sum((P[a + 1:b] - line) ** 2, axis=1) > tol * tol):
-        return False
+    return not np.any(np.sum((P[a + 1:b] - line) ** 2, axis=1) > tol * tol)
+
+
+def _slerp_ok(Q: np.ndarray, a: int, b: int, lam: np.ndarray, tol_angle: float) -> bool:
+    """Quaternions Q of samples a+1..b-1 within ``tol_angle`` of the slerp a -> b at lam."""
     return not np.any(qangle(qslerp(Q[a], Q[b], lam), Q[a + 1:b]) > tol_angle)
 
 
-def _circular_ok(P: np.ndarray, Q: np.ndarray, a: int, v: int, b: int, lam: np.ndarray | None,
-                 tol: float, tol_angle: float) -> np.ndarray | None:
-    """Samples a+1..b-1 within tolerance of the circular move a -> (v) -> b; at the time
-    fractions lam, or (None) at their own angle fractions, which are returned; None if not."""
+def _circle_fit(P: np.ndarray, a: int, v: int, b: int, lam: np.ndarray | None, tol: float
+                ) -> tuple[Circle, np.ndarray] | None:
+    """The circle through samples a, v, b of positions P and the fractions of samples a+1..b-1
+    on it (lam given: those time fractions; None: their own angle fractions), if every one of
+    them is within ``tol`` of its point on the circle at its fraction; else None."""
     circ = circle_through(P[a], P[v], P[b])
     if circ is None or circ.angle > 1.9 * np.pi:
         return None
@@ -184,10 +188,14 @@ def _circular_ok(P: np.ndarray, Q: np.ndarray, a: int, v: int, b: int, lam: np.n
         phi = lam * circ.angle
     if np.any(np.sum((pts - circ.point(phi)) ** 2, axis=1) > tol * tol):
         return None
+    return circ, lam
+
+
+def _circle_turn_ok(circ: Circle, Q: np.ndarray, a: int, b: int, lam: np.ndarray,
+                    tol_angle: float) -> bool:
+    """Orientations of samples a+1..b-1 within ``tol_angle`` of the circular move's."""
     R = circular_orientation(circ.normal, circ.angle, Q[a], Q[b], lam)
-    if np.any(qangle(R, Q[a + 1:b]) > tol_angle):
-        return None
-    return lam
+    return not np.any(qangle(R, Q[a + 1:b]) > tol_angle)
 
 
 def _axes_ok(path: PathSamples, a: int, b: int, lam: np.ndarray, tol_angle: float) -> bool:
@@ -201,34 +209,43 @@ def _axes_ok(path: PathSamples, a: int, b: int, lam: np.ndarray, tol_angle: floa
 
 def fits_linear(path: PathSamples, a: int, b: int, tol: float, tol_angle: float) -> bool:
     """Does the straight move a -> b keep every sample between within tolerance (the carrier
-    on its own straight line at the same time fraction)."""
+    on its own straight line at the same time fraction); positions tested first."""
     if b - a < 2:
         return True
     P = path.T[:, :3, 3]
     lam = linear_fraction(P[a + 1:b], P[a], P[b])
-    if not _linear_ok(P, path.Q, a, b, lam, tol, tol_angle):
-        return False
-    if path.carrier is not None and not _linear_ok(path.carrier[:, :3, 3], path.CQ, a, b, lam,
-                                                   tol, tol_angle):
-        return False
-    return _axes_ok(path, a, b, lam, tol_angle)
+    two = path.carrier is not None
+    return (_line_ok(P, a, b, lam, tol)
+            and (not two or _line_ok(path.carrier[:, :3, 3], a, b, lam, tol))
+            and _axes_ok(path, a, b, lam, tol_angle)
+            and _slerp_ok(path.Q, a, b, lam, tol_angle)
+            and (not two or _slerp_ok(path.CQ, a, b, lam, tol_angle)))
 
 
 def fits_circular(path: PathSamples, a: int, b: int, tol: float, tol_angle: float
                   ) -> int | None:
     """The via sample of a circular move a -> b that keeps every sample between within
-    tolerance (the carrier on its own circle through the same via sample), or None."""
+    tolerance (the carrier on its own circle through the same via sample), or None. The
+    positions (the cheaper test) of both are tested before the orientations."""
     if b - a < 4:
         return None
     v = (a + b) // 2
-    lam = _circular_ok(path.T[:, :3, 3], path.Q, a, v, b, None, tol, tol_angle)
-    if lam is None:
+    fit = _circle_fit(path.T[:, :3, 3], a, v, b, None, tol)
+    if fit is None:
         return None
+    circ, lam = fit
+    fit_c = None
     if path.carrier is not None:
-        C = path.carrier[:, :3, 3]
-        if _circular_ok(C, path.CQ, a, v, b, lam, tol, tol_angle) is None:
+        fit_c = _circle_fit(path.carrier[:, :3, 3], a, v, b, lam, tol)
+        if fit_c is None:
             return None
-    return v if _axes_ok(path, a, b, lam, tol_angle) else None
+    if not _axes_ok(path, a, b, lam, tol_angle):
+        return None
+    if not _circle_turn_ok(circ, path.Q, a, b, lam, tol_angle):
+        return None
+    if fit_c is not None and not _circle_turn_ok(fit_c[0], path.CQ, a, b, lam, tol_angle):
+        return None
+    return v
 
 
 def _longest(fits, a: int, last: int, guess: int = 1) -> int:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ... import __version__
-from ..conf import kuka_status_turn
+from ..conf import BranchTable, kuka_status_turn
 from ..description import ProgramDescription, pose_mm_abc
 
 NAME = "DUALWELD"
@@ -46,6 +46,9 @@ def render(desc: ProgramDescription) -> dict[str, str]:
     kin = desc.kin
     chain = kin.chain
     n_ax = kin.n_axes
+    bits = BranchTable(chain, np.array([q[:6] for m in desc.moves if m.kind != "joint"
+                                        for q in ((m.q,) if m.q_via is None
+                                                  else (m.q, m.q_via))]).reshape(-1, 6))
     frac = _n(100.0 * desc.joint_speed_fraction, 3)
     head = [f";dualweld_sim {__version__}: scene {desc.scene}, cell {desc.cell}",
             ";KUKA KR C4, KSS 8.3 KRL; the positioner is external kinematic 1 (E1"
@@ -78,7 +81,7 @@ def render(desc: ProgramDescription) -> dict[str, str]:
 
     def e6pos(T: np.ndarray, q: np.ndarray) -> str:
         p, abc = pose_mm_abc(T)
-        s, t = kuka_status_turn(chain, q[:6])
+        s, t = kuka_status_turn(chain, q[:6], bits)
         return (f"{{X {_n(p[0])},Y {_n(p[1])},Z {_n(p[2])},A {_n(abc[0], 6)},"
                 f"B {_n(abc[1], 6)},C {_n(abc[2], 6)},S {s},T {t},"
                 f"{_ext([float(v) for v in np.rad2deg(q[6:])])}}}")

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ... import __version__
-from ..conf import abb_confdata
+from ..conf import BranchTable, abb_confdata
 from ..description import Move, ProgramDescription, pose_mm_quat
 
 EXT_NONE = "9E9"
@@ -142,9 +142,17 @@ def _speed_name(m: Move) -> str:
     return "vWeld" if m.weld else "vApproach"
 
 
+def _tables(desc: ProgramDescription, chain, cols: slice) -> BranchTable:
+    """The branch bits of every Cartesian target's (and via point's) joints q[cols] at once."""
+    Q = [q[cols] for m in desc.moves if m.kind != "joint"
+         for q in ((m.q,) if m.q_via is None else (m.q, m.q_via))]
+    return BranchTable(chain, np.array(Q).reshape(-1, 6))
+
+
 def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
     kin = desc.kin
     chain = kin.chain
+    b1, b2 = _tables(desc, chain, slice(0, 6)), _tables(desc, kin.chain2, slice(6, 12))
     r1, r2 = _Task("T_ROB1"), _Task("T_ROB2")
     arcs = _arc_kinds(desc.moves)
     v_app = max((m.speed for m in desc.moves if m.kind != "joint" and not m.weld),
@@ -172,12 +180,13 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
             continue
         if m.kind == "circular":  # both on their own circle, through the same via sample
             via1 = r1.target("robtarget", _robtarget(m.torch_via, abb_confdata(
-                chain, m.q_via[:6]), []), "p")
+                chain, m.q_via[:6], b1), []), "p")
             via2 = r2.target("robtarget", _robtarget(m.carrier_via, abb_confdata(
-                kin.chain2, m.q_via[6:12]), []), "p")
-        to1 = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6]), []), "p")
-        to2 = r2.target("robtarget", _robtarget(m.carrier, abb_confdata(kin.chain2, q[6:12]), []),
+                kin.chain2, m.q_via[6:12], b2), []), "p")
+        to1 = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6], b1), []),
                         "p")
+        to2 = r2.target("robtarget", _robtarget(m.carrier, abb_confdata(kin.chain2, q[6:12], b2),
+                                                []), "p")
         if m.kind == "circular":
             r2.body.append(f"    MoveC {via2}, {to2}{ident}, vPart, {zone}, tGrip;")
         else:
@@ -210,6 +219,7 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
 def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
     kin = desc.kin
     chain = kin.chain
+    b1 = _tables(desc, chain, slice(0, 6))
     r1 = _Task("T_ROB1")
     arcs = _arc_kinds(desc.moves)
     v_app = max((m.speed for m in desc.moves if m.kind != "joint" and not m.weld),
@@ -231,8 +241,9 @@ def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
         if m.kind == "circular":
             ext_v = [float(v) for v in np.rad2deg(m.q_via[6:])]
             via = r1.target("robtarget", _robtarget(m.torch_via, abb_confdata(
-                chain, m.q_via[:6]), ext_v), "p")
-        to = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6]), ext), "p")
+                chain, m.q_via[:6], b1), ext_v), "p")
+        to = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6], b1), ext),
+                       "p")
         r1.body.append(_torch_line(m, arc, to, via, _speed_name(m), zone, "tTorch",
                                    "wobjTable", "", ""))
     P0 = kin.positioner_base
