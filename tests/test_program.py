@@ -435,3 +435,83 @@ def test_the_export_table_is_read_and_checked(tmp_path):
     bad.write_text(text + '\n[export]\ndialects = ["rapd"]\n')
     with pytest.raises(InputError, match=r"bad\.toml:\d+: \[export\] .*rapd.*rapid"):
         scene.load(str(bad))
+
+
+def _scheduled(case: str) -> RunData:
+    """The golden case with a weld schedule: speed, arc data, start / crater dwell and (the
+    two-robot cell) a weave."""
+    run = CASES[case]()
+    seg = next(s for s in run.segments if s.welding)
+    weave = {"shape": "zigzag", "amplitude_m": 0.002, "wavelength_m": 0.01,
+             "dwell_left_m": 0.0012, "dwell_centre_m": 0.0006, "dwell_right_m": 0.0012} \
+        if case == "two_robot" else None
+    run.info["weld_schedules"] = [{"segment": seg.name, "speed_m_s": 0.012, "current_a": 165.0,
+                                   "voltage_v": 22.5, "wire_feed_m_s": 0.125,
+                                   "start_dwell_s": 0.3, "crater_dwell_s": 0.5,
+                                   "weave": weave}]
+    return run
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_weld_schedule_golden_files_and_round_trip(case, tmp_path):
+    from dualweld_sim.program.check import schedule_mismatches
+
+    run = _scheduled(case)
+    desc, texts = render(run)
+    for dialect, files in texts.items():
+        for fname, text in files.items():
+            g = GOLDEN / f"{case}_schedule" / dialect / fname
+            if UPDATE:
+                g.parent.mkdir(parents=True, exist_ok=True)
+                g.write_text(text, encoding="utf-8")
+            assert g.read_text(encoding="utf-8") == text, f"{g} differs"
+    write_programs(run, lambda n: tmp_path / n)
+    for dialect in texts:
+        d = registry.get(dialect)
+        prog = d.read(tmp_path / d.folder)
+        assert schedule_mismatches(run, prog) == []
+        ms = prog.tasks[0].moves
+        weld = [m for m in ms if m.weld]
+        assert all(abs(m.speed - 0.012) < 1e-9 and m.arc.current == 165.0 and
+                   m.arc.voltage == 22.5 and abs(m.arc.wire_feed - 0.125) < 1e-9 for m in weld)
+        into = ms[ms.index(weld[0]) - 1]
+        assert into.dwell_after == pytest.approx(0.3) and weld[-1].dwell_after == \
+            pytest.approx(0.5)
+        if case == "two_robot":
+            # the targets carry the planned weave: weavedata declared, weaving not switched on
+            assert all(m.arc.weave is None for m in weld)
+            mod = (tmp_path / "rapid" / "T_ROB1.mod").read_text()
+            assert "PERS weavedata weave2 := [1,0,10,4,0,1.2,0.6,1.2," in mod or \
+                "PERS weavedata weave1 := [1,0,10,4,0,1.2,0.6,1.2," in mod
+            assert "\\Weave:=" not in mod
+        # the controller holds the robots, welding, for the dwells
+        kin = cells.kinematics(run.cell, run.info["kinematics"])
+        from dualweld_sim.program.controller import run_program
+
+        n = run.q.shape[1]
+        tl = run_program(prog, kin, 0.01, np.ones(n), np.full(n, 3.0))
+        w_idx = np.flatnonzero(tl.weld)
+        held = np.all(np.abs(np.diff(tl.q[w_idx], axis=0)) < 1e-12, axis=1)
+        # at rest, welding: 30 samples at the start, the weld's last sample and 50 more at the
+        # end (the dwells at dt = 10 ms)
+        assert held[:29].all() and not held[29] and held[-50:].all() and not held[-51]
+
+
+@pytest.mark.parametrize("case, edit, message", [
+    ("two_robot", (r"welddata weld1 := \[12,", "welddata weld1 := [13,"), "weld speed 13"),
+    ("two_robot", (r"(seamdata seam1 := \[0,0,\[[^\]]*\],)0\.3,", r"\g<1>0.2,"), "start dwell"),
+    ("positioner", (r"CRATER_TIME 0\.5", "CRATER_TIME 0.4"), "crater dwell"),
+    ("positioner", (r"CURRENT 165", "CURRENT 170"), "current 170"),
+])
+def test_a_schedule_other_than_the_plan_is_reported(case, edit, message, tmp_path):
+    from dualweld_sim.program.check import schedule_mismatches
+
+    run = _scheduled(case)
+    out = write_programs(run, lambda n: tmp_path / n)
+    dialect = "krl" if "CRATER" in edit[0] or "CURRENT" in edit[0] else "rapid"
+    f = next(p for p in out[dialect] if p.suffix in (".mod", ".dat") and
+             re.search(edit[0], p.read_text()))
+    f.write_text(re.sub(edit[0], edit[1], f.read_text(), count=1))
+    d = registry.get(dialect)
+    bad = schedule_mismatches(run, d.read(tmp_path / d.folder))
+    assert bad and any(message in b for b in bad), bad

@@ -119,6 +119,78 @@ def _project(run: RunData, tl: Timeline) -> tuple[np.ndarray, ...]:
     return P, N, Tg, plan_i
 
 
+def schedule_mismatches(run: RunData, prog: ReadProgram) -> list[str]:
+    """The program's process data against the plan's weld schedules (plan.json
+    ``weld_schedules``), weld run by weld run: every weld move's speed, current, voltage and
+    wire feed, the start dwell at the move into the weld, the crater dwell at its last move,
+    the weave. One line per difference, naming the move's file and line."""
+    info = run.info
+    sched = {d["segment"]: d for d in info.get("weld_schedules", [])}
+    v_cell = float(info["weld_speed_m_s"])
+    ms = prog.tasks[0].moves
+    runs: list[list[int]] = []
+    for i, m in enumerate(ms):
+        if m.weld:
+            if i == 0 or not ms[i - 1].weld:
+                runs.append([])
+            runs[-1].append(i)
+    rows = run.weld_rows()
+    out: list[str] = []
+    if len(runs) != len(rows):
+        return [f"{len(runs)} weld runs in the program, {len(rows)} planned welds"]
+
+    def near(a: float, b: float, tol: float) -> bool:
+        return abs(a - b) <= tol
+
+    for idx, (seg, _) in zip(runs, rows):
+        d = sched.get(seg.name, {})
+        want_v = d.get("speed_m_s") or v_cell
+        for i in idx:
+            m = ms[i]
+            a = m.arc
+            if a is None:
+                out.append(f"{m.where}: no process data")
+                continue
+            if not near(a.speed, want_v, 1e-7):
+                out.append(f"{m.where}: weld speed {a.speed * 1e3:g} mm/s, planned "
+                           f"{want_v * 1e3:g} mm/s ({seg.name})")
+            for key, got, scale, unit in (("current_a", a.current, 1.0, "A"),
+                                          ("voltage_v", a.voltage, 1.0, "V"),
+                                          ("wire_feed_m_s", a.wire_feed, 60.0, "m/min")):
+                want = d.get(key) or 0.0
+                if not near(got, want, 1e-3 * max(1.0, abs(want))):
+                    out.append(f"{m.where}: {key.rsplit('_', 1)[0]} {got * scale:g} {unit}, "
+                               f"planned {want * scale:g} ({seg.name})")
+            w, pw = a.weave, d.get("weave")
+            # the targets carry the planned (woven) path, so a weave the controller switches
+            # on would weave twice; a weave recorded with the schedule (KRL's ARCDAT_T) must be
+            # the plan's
+            if w is not None and w.active:
+                out.append(f"{m.where}: weaving switched on ({w.shape}); the targets already "
+                           f"follow the planned torch path ({seg.name})")
+            elif (w is None) != (pw is None) and not (w is None and a.weave_records is False):
+                out.append(f"{m.where}: weave {'none' if w is None else w.shape}, planned "
+                           f"{'none' if pw is None else pw['shape']} ({seg.name})")
+            elif w is not None:
+                got = (w.shape, w.amplitude, w.wavelength, w.dwell_left, w.dwell_centre,
+                       w.dwell_right)
+                want = (pw["shape"], pw["amplitude_m"], pw["wavelength_m"], pw["dwell_left_m"],
+                        pw["dwell_centre_m"], pw["dwell_right_m"])
+                if got[0] != want[0] or not np.allclose(got[1:], want[1:], rtol=0, atol=1e-6):
+                    out.append(f"{m.where}: weave {got[0]} {np.round(np.array(got[1:]) * 1e3, 4)}"
+                               f" mm, planned {want[0]} {np.round(np.array(want[1:]) * 1e3, 4)} "
+                               f"mm ({seg.name})")
+        first, last = idx[0], idx[-1]
+        into = ms[first - 1] if first > 0 else None
+        for m, got, key in ((into, into.dwell_after if into else 0.0, "start_dwell_s"),
+                            (ms[last], ms[last].dwell_after, "crater_dwell_s")):
+            want = float(d.get(key, 0.0))
+            if not near(got, want, 1e-3):
+                out.append(f"{m.where if m else prog.tasks[0].file}: {key[:-2].replace('_', ' ')}"
+                           f" {got:g} s, planned {want:g} s ({seg.name})")
+    return out
+
+
 def _weld_targets(prog: ReadProgram) -> int:
     ms = prog.tasks[0].moves
     n = sum(1 + (m.via is not None) for m in ms if m.weld)
@@ -165,6 +237,10 @@ def check_one(run: RunData, model: mujoco.MjModel, dialect: str, folder: Path,
                            (f"{tl.unreached} samples out of the named configuration's reach"
                             if tl.unreached else "every target reached in the configuration "
                             "it names")))
+    sched = schedule_mismatches(run, prog)
+    checks.insert(1, Check("weld_schedule", not sched, float(len(sched)), 0.0, "count", None,
+                           "; ".join(sched[:3]) or "every weld move's speed, arc data, dwells "
+                           "and weave as planned"))
     n_runs = int(tl.run.max()) + 1 if tl.weld.any() else 0
     rows = run.weld_rows()
     cover = np.inf
@@ -177,7 +253,7 @@ def check_one(run: RunData, model: mujoco.MjModel, dialect: str, folder: Path,
             n = seg.i1 - seg.i0 + 1
             cover = max(cover, float(np.linalg.norm(tl.torch[s[0], :3, 3] - run.seam_p[k0])),
                         float(np.linalg.norm(tl.torch[s[-1], :3, 3] - run.seam_p[k0 + n - 1])))
-    checks.insert(1, Check("weld_coverage", bool(cover <= ex["tolerance_m"]),
+    checks.insert(2, Check("weld_coverage", bool(cover <= ex["tolerance_m"]),
                            cover * 1e3, ex["tolerance_m"] * 1e3, "mm", None,
                            f"{n_runs} arc runs for {len(rows)} planned welds; largest distance "
                            "of an arc start / end from the planned weld's first / last point"))

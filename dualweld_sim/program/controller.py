@@ -13,6 +13,8 @@ trajectory it would produce, sampled every dt.
   angle / orientation speed. Moves between two stop points make one run whose time law ramps
   the speed up and down at the programmed path acceleration (PathAccLim, $ACC.CP), C2.
   Corner blending in zones (z0, C_DIS 0.3 mm) is not modelled: the path passes the targets.
+* A move's ``dwell_after`` (seamdata ign_move_delay / fill_time, KRL WAIT SEC with the arc
+  on) holds the robots at its stop point, welding, for that time.
 * Joints: each sample's TCP pose is solved on the configuration its move's target names
   (``program.cells``); at each target the reached configuration is compared with the one it
   names (ConfL \\On: a different one stops a real controller).
@@ -259,6 +261,10 @@ class _Machine:
             if sel.any():
                 self.emit(qs[:-1], m.weld, T_rel[:-1])
             q = qs[-1]
+        dwell = run[-1][0].dwell_after
+        if dwell > 0.0:   # at rest on the stop point, the arc on (start / crater dwell)
+            n = int(round(dwell / self.dt))
+            self.emit(np.tile(q, (n, 1)), True, np.tile(self.torch[-1][-1:], (n, 1, 1)))
         return q
 
     def run(self) -> Timeline:

@@ -10,7 +10,7 @@ joint move over the planned duration. SI units, radians.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -21,12 +21,36 @@ from .runinfo import RunData
 
 
 @dataclass(frozen=True)
+class ArcData:
+    """The process data of a weld move: travel speed (m/s), current (A), voltage (V), wire feed
+    (m/s) (None where the scene gives none), the weld's start and crater dwell (s, arc on, at
+    rest) and its weave (plan.json's dict: shape, amplitude_m, wavelength_m, dwell_*_m) or
+    None; ``segment`` the plan's weld segment."""
+
+    segment: str
+    speed: float
+    current: float | None = None
+    voltage: float | None = None
+    wire_feed: float | None = None
+    start_dwell: float = 0.0
+    crater_dwell: float = 0.0
+    weave: dict | None = None
+
+    @property
+    def weld_key(self) -> tuple:
+        """What one welddata holds: speed and the arc's current, voltage, wire feed."""
+        return (self.speed, self.current, self.voltage, self.wire_feed)
+
+
+@dataclass(frozen=True)
 class Move:
     """One motion instruction.
 
     kind "joint" (to ``q`` over ``duration`` s), "linear" or "circular" (through ``q_via``'s
     pose) at ``speed`` m/s of the torch tip relative to the work object; ``weld`` the arc burns
-    during the move; ``stop`` a stop point at its end (fine); ``segment`` the plan segment."""
+    during the move; ``stop`` a stop point at its end (fine); ``segment`` the plan segment;
+    ``arc`` the weld's process data (on every move of a weld run and the move into it);
+    ``dwell_after`` s at rest with the arc on after the move (start / crater dwell)."""
 
     kind: str
     q: np.ndarray
@@ -40,6 +64,8 @@ class Move:
     weld: bool = False
     stop: bool = True
     segment: str = ""
+    arc: ArcData | None = None
+    dwell_after: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -94,20 +120,28 @@ def build(run: RunData, circular: bool = True) -> ProgramDescription:
     moves: list[Move] = []
     q, t = run.q, run.t
     n_weld = 0
+    schedules = {d["segment"]: d for d in info.get("weld_schedules", [])}
     for seg in run.segments:
         qs = q[seg.i0:seg.i1 + 1]
+        if seg.dwell:     # at rest, arc on: the weld's start / crater dwell (ArcData)
+            continue
         if len(qs) < 2:
             continue
         if seg.welding:
             n_weld += len(qs)
+            arc = _arc_data(seg.name, schedules.get(seg.name), v_weld)
             path = _path(kin, qs)
             if not moves or moves[-1].kind == "joint":
                 # the arc starts with a linear move onto the seam start (ArcLStart): here of
                 # zero length, from where the joint move stopped
                 moves.append(_cart(kin, qs, path, 0, None, v_app, False, seg.name))
+            # the move into the weld ignites the arc at its end, which dwells there
+            if not moves[-1].weld:
+                moves[-1] = replace(moves[-1], arc=arc, dwell_after=arc.start_dwell)
             for pc in reduce_path(path, tol, tol_a, circular=circular):
-                moves.append(_cart(kin, qs, path, pc.b, pc.via, v_weld, True, seg.name))
-            moves[-1] = _replace_stop(moves[-1], True)
+                moves.append(replace(_cart(kin, qs, path, pc.b, pc.via, arc.speed, True,
+                                           seg.name), arc=arc))
+            moves[-1] = replace(moves[-1], stop=True, dwell_after=arc.crater_dwell)
             continue
         path = _path(kin, qs)
         if _at_rest(kin, qs, tol, tol_a) and \
@@ -131,9 +165,17 @@ def build(run: RunData, circular: bool = True) -> ProgramDescription:
 
 
 def _replace_stop(m: Move, stop: bool) -> Move:
-    from dataclasses import replace
-
     return replace(m, stop=stop)
+
+
+def _arc_data(segment: str, d: dict | None, v_weld: float) -> ArcData:
+    """The process data of a weld segment from plan.json's ``weld_schedules`` entry (runs
+    written before it existed: the cell's weld speed only)."""
+    if d is None:
+        return ArcData(segment, v_weld)
+    return ArcData(segment, d["speed_m_s"] if d["speed_m_s"] is not None else v_weld,
+                   d["current_a"], d["voltage_v"], d["wire_feed_m_s"],
+                   float(d["start_dwell_s"]), float(d["crater_dwell_s"]), d["weave"])
 
 
 def _cart(kin, qs: np.ndarray, path: PathSamples, b: int, via: int | None, speed: float,

@@ -35,11 +35,47 @@ class ReadTarget:
 
 
 @dataclass(frozen=True)
+class ReadWeave:
+    """A weave as the program gives it: shape name, amplitude (m, half the width), wavelength
+    (m), dwell lengths left / centre / right (m); ``active`` the controller weaves (RAPID's
+    \\Weave), else it is a record of the schedule (KRL's ARCDAT_T)."""
+
+    shape: str
+    amplitude: float
+    wavelength: float
+    dwell_left: float
+    dwell_centre: float
+    dwell_right: float
+    active: bool = False
+
+
+@dataclass(frozen=True)
+class ReadArc:
+    """Process data as the program gives it: weld speed (m/s), current (A), voltage (V), wire
+    feed (m/s) (0 where the program leaves them to the power source), start and crater dwell
+    (s), weave (None: no weaving); ``where`` the data's declaration."""
+
+    speed: float
+    current: float
+    voltage: float
+    wire_feed: float
+    start_dwell: float
+    crater_dwell: float
+    weave: ReadWeave | None
+    where: str = ""
+    #: whether the dialect records the weave with the schedule (KRL); RAPID names a weave only
+    #: where it switches weaving on
+    weave_records: bool = True
+
+
+@dataclass(frozen=True)
 class ReadMove:
     """One motion instruction: kind "joint" | "linear" | "circular"; ``speed`` m/s of the TCP
     (``v_ori`` rad/s), ``time`` s (a joint move's \\T) or None, ``axis_percent`` (vel %, acc %)
     of a PTP; ``stop`` a stop point at the end; ``weld`` the arc burns during the move;
-    ``ident`` its \\ID (synchronized moves) or None; ``where`` "file:line"."""
+    ``ident`` its \\ID (synchronized moves) or None; ``where`` "file:line"; ``arc`` the
+    process data it names (:class:`ReadArc`, on the moves of a weld and the move into it) and
+    ``dwell_after`` s at rest, arc on, after the move."""
 
     kind: str
     to: ReadTarget
@@ -52,6 +88,8 @@ class ReadMove:
     stop: bool = True
     weld: bool = False
     ident: int | None = None
+    arc: "ReadArc | None" = None
+    dwell_after: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -21,12 +21,14 @@ FORMAT = 1
 
 @dataclass(frozen=True)
 class RunSegment:
-    """A plan segment: samples i0..i1 inclusive, welding or not."""
+    """A plan segment: samples i0..i1 inclusive, welding or not; a dwell (arc on, the torch at
+    rest on a weld's start or end: ``[schedule]`` start / crater dwell) has no seam rows."""
 
     name: str
     i0: int
     i1: int
     welding: bool
+    dwell: bool = False
 
 
 @dataclass(frozen=True)
@@ -52,10 +54,10 @@ class RunData:
         return float(self.info["dt_s"])
 
     def weld_rows(self) -> list[tuple[RunSegment, int]]:
-        """Each welding segment with the index of its first seam row."""
+        """Each welding segment (dwells aside) with the index of its first seam row."""
         out, k = [], 0
         for s in self.segments:
-            if s.welding:
+            if s.welding and not s.dwell:
                 out.append((s, k))
                 k += s.i1 - s.i0 + 1
         return out
@@ -86,7 +88,9 @@ def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
                    "max_accel": joints.max_accel.tolist(),
                    "max_jerk": _jerk(scene, joints).tolist()},
         "segments": [{"name": s.name, "i0": int(s.i0), "i1": int(s.i1),
-                      "welding": bool(s.welding)} for s in plan.segments],
+                      "welding": bool(s.welding), "dwell": bool(getattr(s, "dwell", False))}
+                     for s in plan.segments],
+        "weld_schedules": weld_schedules(scene, plan),
         "T_S_T1": np.asarray(plan.T_S_T1).tolist(),
         "transition_speed_fraction": float(scene.motion.transition_speed_fraction),
         "approach_speed_m_s": float(scene.motion.approach_speed),
@@ -101,6 +105,41 @@ def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
                       else info["default_dialects"],
                       "tolerance_m": ex.tolerance, "tolerance_rad": ex.tolerance_angle}
     return info
+
+
+def weld_schedules(scene: Any, plan: Any) -> list[dict]:
+    """Per weld segment of the plan (dwells aside), what its program carries: the scene's
+    ``[schedule]`` for it (``scenefile.schedule``: speed m/s or None for the cell's weld speed,
+    current A, voltage V, wire feed m/s, each None where the scene gives none), the start and
+    crater dwell as planned (s, the dwell segments' durations) and the ``[weave]``
+    (``planning.weave``) in lengths at the segment's speed (m), or None."""
+    sched = getattr(scene, "schedule", None)
+    weave = getattr(getattr(scene, "weld", None), "weave", None)
+    segs = list(plan.segments)
+    out = []
+    for i, s in enumerate(segs):
+        if not s.welding or getattr(s, "dwell", False):
+            continue
+        a = sched.for_segment(s.name) if sched is not None else None
+        before = segs[i - 1] if i > 0 and getattr(segs[i - 1], "dwell", False) else None
+        after = segs[i + 1] if i + 1 < len(segs) and getattr(segs[i + 1], "dwell", False) \
+            else None
+        d = {"segment": s.name,
+             "speed_m_s": None if a is None else a.speed,
+             "current_a": None if a is None else a.current,
+             "voltage_v": None if a is None else a.voltage,
+             "wire_feed_m_s": None if a is None else a.wire_feed,
+             "start_dwell_s": float(before.t1 - before.t0) if before else 0.0,
+             "crater_dwell_s": float(after.t1 - after.t0) if after else 0.0,
+             "weave": None}
+        if weave is not None:
+            speed = a.speed if a is not None and a.speed is not None else scene.weld.speed
+            w = weave.at_speed(speed)
+            d["weave"] = {"shape": w.shape, "amplitude_m": w.amplitude,
+                          "wavelength_m": w.wavelength, "dwell_left_m": w.left,
+                          "dwell_centre_m": w.centre, "dwell_right_m": w.right}
+        out.append(d)
+    return out
 
 
 def write_plan_json(path: Path, info: dict) -> None:
@@ -139,9 +178,9 @@ def load_run(run_dir: Path) -> RunData:
         raise InputError(f"{run_dir / 'trajectory.csv'}: columns {header[1:]} are not the "
                          f"joints of plan.json {names}")
     _, seam = _table(run_dir / "seam.csv")
-    segs = tuple(RunSegment(s["name"], int(s["i0"]), int(s["i1"]), bool(s["welding"]))
-                 for s in info["segments"])
-    n_weld = sum(s.i1 - s.i0 + 1 for s in segs if s.welding)
+    segs = tuple(RunSegment(s["name"], int(s["i0"]), int(s["i1"]), bool(s["welding"]),
+                            bool(s.get("dwell", False))) for s in info["segments"])
+    n_weld = sum(s.i1 - s.i0 + 1 for s in segs if s.welding and not s.dwell)
     if n_weld != len(seam):
         raise InputError(f"{run_dir / 'seam.csv'}: {len(seam)} rows, the welding segments of "
                          f"plan.json have {n_weld} samples")

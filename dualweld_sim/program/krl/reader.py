@@ -3,7 +3,9 @@
 Reads the subset the writer uses, with KRL's rules: every name a statement uses is declared in
 the .dat (or is a system variable), ``$BASE`` is coupled to the external kinematic in the EK
 form, ``TRIGGER ... DO ARC_ON=...`` switches the arc at the start (DISTANCE=0) or the end
-(DISTANCE=1) of the next motion; anything else is refused with file and line. PTP moves are
+(DISTANCE=1) of the next motion, ``ARC_ON=TRUE|FALSE`` at once, ``WAIT SEC`` with the arc
+on is a dwell at the stop point before it; ``$VEL.CP=WDATn.VEL`` names the weld schedule
+(``STRUC ARCDAT_T``) of the weld motions that follow; anything else is refused with file and line. PTP moves are
 timed from the machine's axis speeds and accelerations times ``$VEL_AXIS`` / ``$ACC_AXIS``
 (``$VEL_EXTAX`` / ``$ACC_EXTAX``) percent, which the controller (``program.controller``) takes
 from the run's joint limits.
@@ -11,15 +13,24 @@ from the run's joint limits.
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..conf import bits_of_status
-from ..readback import ReadMove, ReadProgram, ReadTarget, ReadTask, fail
+from ..readback import ReadArc, ReadMove, ReadWeave, ReadProgram, ReadTarget, ReadTask, fail
 
-_DECL = re.compile(r"^DECL\s+(E6POS|E6AXIS|FRAME|REAL)\s+([A-Za-z_]\w*)\s*=\s*(.+)$", re.I)
+_DECL = re.compile(r"^DECL\s+(E6POS|E6AXIS|FRAME|REAL|ARCDAT_T)\s+([A-Za-z_]\w*)\s*=\s*(.+)$",
+                   re.I)
+_STRUC = re.compile(r"^STRUC\s+ARCDAT_T\s+(.+)$", re.I)
+#: the components of the weld schedule structure the writer declares
+ARCDAT_FIELDS = ("VEL", "CURRENT", "VOLTAGE", "WIRE_FEED", "START_TIME", "CRATER_TIME",
+                 "WEAVE_PAT", "WEAVE_LEN", "WEAVE_AMP", "WEAVE_DL", "WEAVE_DC", "WEAVE_DR")
+_FIELD = re.compile(r"^([A-Za-z_]\w*)\.([A-Za-z_]\w*)$")
+_WAIT = re.compile(r"^WAIT\s+SEC\s+(.+)$", re.I)
+_SET = re.compile(r"^([A-Za-z_]\w*)\s*=\s*(TRUE|FALSE)$", re.I)
 _SIGNAL = re.compile(r"^SIGNAL\s+([A-Za-z_]\w*)\s+\$OUT\[(\d+)\]$", re.I)
 _STRUCT = re.compile(r"^\{(.*)\}$")
 _ASSIGN = re.compile(r"^(\$[A-Z_.]+(?:\[\d+\])?)\s*=\s*(.+)$", re.I)
@@ -77,6 +88,7 @@ def read(folder: Path) -> ReadProgram:
         raise fail(str(src), f"its data list {dat.name} is missing")
     data: dict[str, tuple[str, object, str]] = {}
     signals: dict[str, int] = {}
+    struc = False
     lines = _lines(dat)
     if not lines or not re.match(r"^DEFDAT\s+\w+", lines[0][1], re.I):
         raise fail(f"{dat.name}:1", "a data list starts with DEFDAT <name>")
@@ -88,10 +100,20 @@ def read(folder: Path) -> ReadProgram:
         if m:
             signals[m.group(1).upper()] = int(m.group(2))
             continue
+        m = _STRUC.match(text)
+        if m:
+            fields = re.findall(r"[A-Za-z_]\w*", re.sub(r"\b(REAL|INT)\b", "", m.group(1),
+                                                       flags=re.I))
+            if tuple(f.upper() for f in fields) != ARCDAT_FIELDS:
+                raise fail(where, f"STRUC ARCDAT_T has the components {', '.join(ARCDAT_FIELDS)}")
+            struc = True
+            continue
         m = _DECL.match(text)
         if not m:
             raise fail(where, f"not a declaration: {text[:50]!r}")
         typ, name, value = m.group(1).upper(), m.group(2).upper(), m.group(3)
+        if typ == "ARCDAT_T" and not struc:
+            raise fail(where, "ARCDAT_T is used before its STRUC declaration")
         if name in data:
             raise fail(where, f"{name} is declared twice")
         if typ == "REAL":
@@ -114,7 +136,31 @@ def read(folder: Path) -> ReadProgram:
         t = text.strip()
         if _NUM.match(t):
             return float(t)
+        f = _FIELD.match(t)
+        if f:
+            d, dwhere = get(f.group(1), ("ARCDAT_T",), where)
+            if f.group(2).upper() not in d:
+                raise fail(dwhere, f"{f.group(1)} has no component {f.group(2)}")
+            return float(d[f.group(2).upper()])
         return float(get(t, ("REAL",), where)[0])
+
+    def arcdat(text: str, where: str) -> ReadArc | None:
+        """The weld schedule a $VEL.CP = WDATn.VEL names (None for a plain speed)."""
+        f = _FIELD.match(text.strip())
+        if not f:
+            return None
+        d, dwhere = get(f.group(1), ("ARCDAT_T",), where)
+        missing = [k for k in ARCDAT_FIELDS if k not in d]
+        if missing:
+            raise fail(dwhere, f"component {missing[0]} missing")
+        weave = None
+        if int(d["WEAVE_PAT"]) == 1:
+            weave = ReadWeave("zigzag", d["WEAVE_AMP"] * 1e-3, d["WEAVE_LEN"] * 1e-3,
+                              d["WEAVE_DL"] * 1e-3, d["WEAVE_DC"] * 1e-3, d["WEAVE_DR"] * 1e-3)
+        elif int(d["WEAVE_PAT"]) != 0:
+            raise fail(dwhere, "WEAVE_PAT is 0 (none) or 1 (triangle)")
+        return ReadArc(d["VEL"], d["CURRENT"], d["VOLTAGE"], d["WIRE_FEED"] / 60.0,
+                       d["START_TIME"], d["CRATER_TIME"], weave, dwhere)
 
     def e6pos(name: str, where: str) -> ReadTarget:
         d, dwhere = get(name, ("E6POS",), where)
@@ -143,6 +189,7 @@ def read(folder: Path) -> ReadProgram:
     vel_ax, acc_ax = np.full(6, 100.0), np.full(6, 100.0)
     vel_ex, acc_ex = np.full(6, 100.0), np.full(6, 100.0)
     arc = False
+    sched: ReadArc | None = None
     pending: list[tuple[int, bool]] = []
     ended = False
     for ln, text in lines[1:]:
@@ -156,6 +203,21 @@ def read(folder: Path) -> ReadProgram:
             if m.group(2).upper() not in signals:
                 raise fail(where, f"undeclared data name {m.group(2)!r} (a SIGNAL)")
             pending.append((int(m.group(1)), m.group(3).upper() == "TRUE"))
+            continue
+        m = _WAIT.match(text)
+        if m:
+            if pending:
+                raise fail(where, "WAIT SEC between a TRIGGER and its motion")
+            if not moves or not moves[-1].stop or not arc:
+                raise fail(where, "WAIT SEC is read as a dwell with the arc on at a stop point")
+            moves[-1] = replace(moves[-1], dwell_after=moves[-1].dwell_after +
+                                real(m.group(1), where))
+            continue
+        m = _SET.match(text)
+        if m:
+            if m.group(1).upper() not in signals:
+                raise fail(where, f"undeclared data name {m.group(1)!r} (a SIGNAL)")
+            arc = m.group(2).upper() == "TRUE"
             continue
         m = _ASSIGN.match(text)
         if m:
@@ -177,6 +239,7 @@ def read(folder: Path) -> ReadProgram:
                 real(val, where)
             elif var == "$VEL.CP":
                 vel_cp = real(val, where)
+                sched = arcdat(val, where)
             elif var == "$ACC.CP":
                 acc_cp = real(val, where)
             elif re.match(r"^\$(VEL|ACC)_(AXIS|EXTAX)\[([1-6])\]$", var):
@@ -216,7 +279,8 @@ def read(folder: Path) -> ReadProgram:
             else:
                 via, to = None, e6pos(args, where)
             moves.append(ReadMove("circular" if via is not None else "linear", to, where,
-                                  via=via, speed=vel_cp, stop=not cdis, weld=weld))
+                                  via=via, speed=vel_cp, stop=not cdis, weld=weld,
+                                  arc=sched if weld else None))
         if ends:
             arc = ends[-1]
     if not ended:

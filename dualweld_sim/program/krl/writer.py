@@ -5,9 +5,13 @@ The positioner is external kinematic 1 (``MACHINE_DEF[2]``, axes E1 [E2]); ``$BA
 to it in the EK form, ``EK(MACHINE_DEF[2].ROOT, MACHINE_DEF[2].MECH_TYPE, TABLE)`` with TABLE the
 table frame W in the positioner's flange, so the E6POS targets (X, Y, Z mm, A, B, C deg with
 R = Rz(A) Ry(B) Rx(C), S and T from ``program.conf``, E1/E2 deg) are in W. Weld moves are LIN /
-CIRC at ``$VEL.CP`` (m/s) with ``$ORI_TYPE = #VAR`` and ``$CIRC_TYPE = #PATH``, flying by
+CIRC at ``$VEL.CP`` (m/s, the weld schedule's ``WDATn.VEL``) with ``$ORI_TYPE = #VAR`` and ``$CIRC_TYPE = #PATH``, flying by
 (C_DIS, 0.3 mm) inside a seam; the arc is switched by the output ARC_ON with TRIGGER at the
-first weld motion's start (DISTANCE=0) and the last one's end (DISTANCE=1). ``$ACC.CP`` gives
+first weld motion's start (DISTANCE=0) and the last one's end (DISTANCE=1); with a start
+dwell the arc ignites at the end of the move onto the seam and ``WAIT SEC WDATn.START_TIME``
+holds the torch there, with a crater dwell ``WAIT SEC WDATn.CRATER_TIME`` after the last weld
+motion precedes ``ARC_ON=FALSE``. The schedules are ``ARCDAT_T`` structures in the .dat (our
+own STRUC: ArcTech's own data types are the technology package's). ``$ACC.CP`` gives
 the planner's speed ramps. Air moves are PTP to E6AXIS targets at ``$VEL_AXIS`` /
 ``$VEL_EXTAX`` (percent of the machine's axis speeds: the run's transition fraction) and 100 %
 acceleration.
@@ -58,9 +62,38 @@ def render(desc: ProgramDescription) -> dict[str, str]:
     dat = ["&ACCESS RVP", "&REL 1", f"DEFDAT {NAME}"] + head + [
         f"DECL FRAME TORCH={_frame(kin.torch_tool)}",
         f"DECL FRAME TABLE={_frame(kin.wobj_uframe)}",
-        f"DECL REAL WELD_VEL={_n(desc.weld_speed, 6)}",
         f"DECL REAL PATH_ACC={_n(desc.path_accel, 6)}",
-        "SIGNAL ARC_ON $OUT[1]"]
+        "SIGNAL ARC_ON $OUT[1]",
+        ";the weld schedules: our own structure (ArcTech's stArcDat_T is the technology",
+        ";package's); VEL m/s, CURRENT A, VOLTAGE V, WIRE_FEED m/min, START_TIME / CRATER_TIME s",
+        ";(arc on at rest), WEAVE_PAT 0 none / 1 triangle, WEAVE_LEN wavelength mm, WEAVE_AMP",
+        ";amplitude mm, WEAVE_DL / DC / DR dwell lengths mm (left, centre, right)",
+        "STRUC ARCDAT_T REAL VEL,CURRENT,VOLTAGE,WIRE_FEED,START_TIME,CRATER_TIME,INT WEAVE_PAT,"
+        "REAL WEAVE_LEN,WEAVE_AMP,WEAVE_DL,WEAVE_DC,WEAVE_DR"]
+    wdat: dict = {}
+
+    def key(a) -> tuple:
+        return (a.weld_key, a.start_dwell, a.crater_dwell, tuple(sorted((a.weave or {}).items())))
+
+    for m in desc.moves:
+        a = m.arc
+        if a is None or key(a) in wdat:
+            continue
+        wdat[key(a)] = name = f"WDAT{len(wdat) + 1}"
+        w = a.weave or {}
+        if w and w["shape"] != "zigzag":
+            dat.append(f";{name}: the scene's {w['shape']} sweep has no KUKA pattern; "
+                       "written as triangle")
+        vals = [("VEL", _n(a.speed, 9)), ("CURRENT", _n(a.current or 0.0)),
+                ("VOLTAGE", _n(a.voltage or 0.0)), ("WIRE_FEED", _n((a.wire_feed or 0.0) * 60)),
+                ("START_TIME", _n(a.start_dwell, 3)), ("CRATER_TIME", _n(a.crater_dwell, 3)),
+                ("WEAVE_PAT", "1" if w else "0"),
+                ("WEAVE_LEN", _n(w.get("wavelength_m", 0.0) * 1e3)),
+                ("WEAVE_AMP", _n(w.get("amplitude_m", 0.0) * 1e3)),
+                ("WEAVE_DL", _n(w.get("dwell_left_m", 0.0) * 1e3)),
+                ("WEAVE_DC", _n(w.get("dwell_centre_m", 0.0) * 1e3)),
+                ("WEAVE_DR", _n(w.get("dwell_right_m", 0.0) * 1e3))]
+        dat.append(f"DECL ARCDAT_T {name}={{{','.join(f'{k} {v}' for k, v in vals)}}}")
     src = ["&ACCESS RVP", "&REL 1", f"DEF {NAME}( )"] + head + [
         "$TOOL=TORCH",
         "$BASE=EK(MACHINE_DEF[2].ROOT,MACHINE_DEF[2].MECH_TYPE,TABLE)",
@@ -99,13 +132,18 @@ def render(desc: ProgramDescription) -> dict[str, str]:
         if m.kind == "joint":
             src.append(f"PTP {decl('E6AXIS', e6axis(m.q), 'XA')}")
             continue
-        want = "WELD_VEL" if m.weld else _n(m.speed, 6)
+        want = f"{wdat[key(m.arc)]}.VEL" if m.weld else _n(m.speed, 6)
         if want != vel:
             src.append(f"$VEL.CP={want}")
             vel = want
-        if m.weld and (prev is None or not prev.weld):
+        first = m.weld and (prev is None or not prev.weld)
+        last = m.weld and (nxt is None or not nxt.weld)
+        into = not m.weld and nxt is not None and nxt.weld
+        if first and not (prev is not None and prev.dwell_after > 0):
             src.append("TRIGGER WHEN DISTANCE=0 DELAY=0 DO ARC_ON=TRUE")
-        if m.weld and (nxt is None or not nxt.weld):
+        if into and m.dwell_after > 0:     # the arc ignites at the end, the torch waits
+            src.append("TRIGGER WHEN DISTANCE=1 DELAY=0 DO ARC_ON=TRUE")
+        if last and m.dwell_after <= 0:
             src.append("TRIGGER WHEN DISTANCE=1 DELAY=0 DO ARC_ON=FALSE")
         to = decl("E6POS", e6pos(m.torch, m.q), "XP")
         apo = "" if m.stop else " C_DIS"
@@ -114,6 +152,10 @@ def render(desc: ProgramDescription) -> dict[str, str]:
             src.append(f"CIRC {via},{to}{apo}")
         else:
             src.append(f"LIN {to}{apo}")
+        if into and m.dwell_after > 0:
+            src.append(f"WAIT SEC {wdat[key(m.arc)]}.START_TIME")
+        if last and m.dwell_after > 0:    # crater fill at rest, then the arc off
+            src += [f"WAIT SEC {wdat[key(m.arc)]}.CRATER_TIME", "ARC_ON=FALSE"]
     src.append("END")
     dat.append("ENDDAT")
     return {f"{NAME}.src": "\n".join(src) + "\n", f"{NAME}.dat": "\n".join(dat) + "\n"}

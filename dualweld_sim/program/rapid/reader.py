@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..conf import bits_of_cfx
-from ..readback import ReadMove, ReadProgram, ReadTarget, ReadTask, fail
+from ..readback import ReadArc, ReadWeave, ReadMove, ReadProgram, ReadTarget, ReadTask, fail
 
 _NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
@@ -344,6 +344,47 @@ class _Task:
         return v[1] == "fine"
 
 
+#: weave_shape numbers of RobotWare Arc weavedata
+_WEAVE_SHAPES = {1: "zigzag", 2: "v", 3: "triangular", 4: "circular"}
+
+
+def _nums(v: Any, n: int, what: str, where: str) -> list[float]:
+    if not isinstance(v, list) or len(v) != n or not all(isinstance(x, (int, float))
+                                                         and not isinstance(x, bool)
+                                                         for x in v):
+        raise fail(where, f"{what} has {n} numbers")
+    return [float(x) for x in v]
+
+
+def _arc(t: "_Task", wd: _Data, sd: _Data, wvd: _Data | None) -> ReadArc:
+    """The process data of an Arc instruction: welddata [weld_speed mm/s, org_weld_speed,
+    main_arc, org_arc] with arcdata [sched, mode, voltage V, wirefeed m/min, control, current A,
+    ...]; seamdata's ign_move_delay (4th) and fill_time (11th) s; weavedata's shape, length,
+    width, dwells (mm)."""
+    ww, sw_ = t.where(wd.line), t.where(sd.line)
+    w = wd.value
+    if not isinstance(w, list) or len(w) != 4:
+        raise fail(ww, "welddata is [weld_speed, org_weld_speed, main_arc, org_arc]")
+    speed = _nums(w[:2], 2, "welddata's speeds", ww)[0]
+    if speed <= 0:
+        raise fail(ww, "welddata's weld_speed must be > 0")
+    main = _nums(w[2], 9, "arcdata", ww)
+    s = sd.value
+    if not isinstance(s, list) or len(s) != 16:
+        raise fail(sw_, "seamdata has 16 components (RobotWare 6 Arc)")
+    start, fill = float(s[3]), float(s[10])
+    weave = None
+    if wvd is not None:
+        wv = _nums(wvd.value, 15, "weavedata", t.where(wvd.line))
+        if int(wv[0]) != 0:
+            if int(wv[0]) not in _WEAVE_SHAPES:
+                raise fail(t.where(wvd.line), f"weave_shape {wv[0]:g} is not 0..4")
+            weave = ReadWeave(_WEAVE_SHAPES[int(wv[0])], wv[3] * 0.5e-3, wv[2] * 1e-3,
+                              wv[5] * 1e-3, wv[6] * 1e-3, wv[7] * 1e-3, active=True)
+    return ReadArc(speed * 1e-3, main[5], main[2], main[3] / 60.0, start, fill, weave, ww,
+                   weave_records=False)
+
+
 def _read_task(mod: _Module) -> tuple[ReadTask, list[tuple[int | None, str]]]:
     """The task's moves and its (ident, where) list of synchronized moves."""
     t = _Task(mod)
@@ -430,20 +471,31 @@ def _read_task(mod: _Module) -> tuple[ReadTask, list[tuple[int | None, str]]]:
         if to.pose is None or (via is not None and via.pose is None):
             raise fail(where, f"{ins} takes robtargets")
         weld = ins in ("ArcL", "ArcC", "ArcLEnd", "ArcCEnd")
+        arc, dwell = None, 0.0
         if ins.startswith("Arc"):
             _, wd = t.ref(a["weld"], "weld", st.line)
-            t.ref(a["seam"], "seam", st.line)
+            _, sd = t.ref(a["seam"], "seam", st.line)
+            wvd = None
             if "Weave" in sw:
                 wv_name = sw["Weave"]
-                if not (isinstance(wv_name, tuple) and wv_name[1] in mod.data):
+                if not (isinstance(wv_name, tuple) and wv_name[1] in mod.data
+                        and mod.data[wv_name[1]].type == "weavedata"):
                     raise fail(where, f"undeclared data name {wv_name!r} (\\Weave)")
+                wvd = mod.data[wv_name[1]]
+            arc = _arc(t, wd, sd, wvd)
             if weld:  # while the arc burns, the TCP moves at welddata's weld_speed
-                v = float(wd.value[1]) * 1e-3
+                v = arc.speed
+            # the arc ignites at ArcLStart's ToPoint and waits ign_move_delay; ArcLEnd /
+            # ArcCEnd fill the crater for fill_time at theirs
+            dwell = arc.start_dwell if ins == "ArcLStart" else \
+                arc.crater_dwell if ins.endswith("End") else 0.0
         kind = "circular" if "via" in a else ("joint" if ins == "MoveJ" else "linear")
         if kind == "joint":
             raise fail(where, "MoveJ to a robtarget is not read (use MoveAbsJ)")
+        if dwell > 0 and not stop:
+            raise fail(where, f"{ins} dwells {dwell:g} s at a fly-by point (zone): use fine")
         moves.append(ReadMove(kind, to, where, via=via, speed=v, v_ori=vo, stop=stop,
-                              weld=weld, ident=ident))
+                              weld=weld, ident=ident, arc=arc, dwell_after=dwell))
     if in_sync:
         raise fail(f"{mod.file}:{mod.body[-1].line if mod.body else 1}",
                    "SyncMoveOn without SyncMoveOff")

@@ -23,7 +23,7 @@ import numpy as np
 
 from ... import __version__
 from ..conf import BranchTable, abb_confdata
-from ..description import Move, ProgramDescription, pose_mm_quat
+from ..description import ArcData, Move, ProgramDescription, pose_mm_quat
 
 EXT_NONE = "9E9"
 #: the first move, to the plan's start joints (where the controller is taken to be): s
@@ -84,15 +84,88 @@ def _header(desc: ProgramDescription, what: str) -> list[str]:
             "angles in deg"]
 
 
-def _process_data(desc: ProgramDescription) -> list[str]:
-    v = desc.weld_speed * 1e3
-    return [
-        "  ! process data: the weld speed is welddata's second component (mm/s); the other",
-        "  ! components are the power source's schedules: placeholders, set them at the cell",
-        "  PERS seamdata seam1 := [0.5,0.5,[0,0,0,0,0,0,0,0,0],0.5,0,0,0,0,"
-        "[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0];",
-        f"  PERS welddata weld1 := [1,{_n(v)},[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0]];",
-        "  PERS weavedata weave1 := [0,0,0,0,0,0,0,0,0,0,0,0,0,0,0];",
+#: ABB weave_shape of the scene's [weave] shapes (RobotWare Arc: 0 none, 1 zigzag, 2 V, 3
+#: triangular, 4 circular). ABB has no sine sweep: it is written as zigzag, which ``program
+#: check`` reports as a weave mismatch.
+WEAVE_SHAPE = {"zigzag": 1, "sine": 1}
+
+
+def _arcdata(a) -> str:
+    """RobotWare 6 Arc arcdata: [sched, mode, voltage V, wirefeed m/min, control, current A,
+    voltage2, wirefeed2, control2]; 0 where the scene gives none (the power source's)."""
+    v = 0.0 if a.voltage is None else a.voltage
+    wf = 0.0 if a.wire_feed is None else a.wire_feed * 60.0
+    c = 0.0 if a.current is None else a.current
+    return f"[0,0,{_n(v)},{_n(wf)},0,{_n(c)},0,0,0]"
+
+
+class _Process:
+    """The process data of a program: one welddata per distinct (speed, current, voltage,
+    wire feed), one seamdata per distinct (start dwell, crater dwell, arc), one weavedata per
+    distinct weave; ``names(arc)`` gives (seam, weld, weave) of a move's ArcData."""
+
+    def __init__(self, desc: ProgramDescription):
+        self.weld: dict = {}
+        self.seam: dict = {}
+        self.weave: dict = {}
+        arcs = [m.arc for m in desc.moves if m.arc is not None] or \
+            [ArcData("", desc.weld_speed)]
+        for a in arcs:
+            self.weld.setdefault(a.weld_key, (f"weld{len(self.weld) + 1}", a))
+            self.seam.setdefault(self._seam_key(a), (f"seam{len(self.seam) + 1}", a))
+            self.weave.setdefault(self._weave_key(a), (f"weave{len(self.weave) + 1}", a))
+
+    @staticmethod
+    def _seam_key(a) -> tuple:
+        return (a.start_dwell, a.crater_dwell, a.current, a.voltage, a.wire_feed)
+
+    @staticmethod
+    def _weave_key(a) -> tuple:
+        return tuple(sorted(a.weave.items())) if a.weave else ()
+
+    def names(self, a) -> tuple[str, str, str]:
+        a = a if a is not None else next(iter(self.weld.values()))[1]
+        return (self.seam[self._seam_key(a)][0], self.weld[a.weld_key][0],
+                self.weave[self._weave_key(a)][0])
+
+    def lines(self) -> list[str]:
+        out = ["  ! process data (RobotWare 6 Arc): welddata [weld_speed mm/s, org_weld_speed,",
+               "  ! main_arc, org_arc]; arcdata [sched, mode, voltage V, wirefeed m/min, control,",
+               "  ! current A, ...] from the scene's [schedule] (0: not given, the power source's);",
+               "  ! seamdata: ign_move_delay = start dwell, fill_time = crater dwell (s), gas",
+               "  ! pre- and postflow 0 (the cell's, not planned); weavedata [shape, type, length,",
+               "  ! width, height, dwell_left, dwell_center, dwell_right (mm), ...]"]
+        for name, a in self.seam.values():
+            arc = _arcdata(a)
+            fill = arc if a.crater_dwell > 0 else "[0,0,0,0,0,0,0,0,0]"
+            out.append(f"  PERS seamdata {name} := [0,0,{arc},{_n(a.start_dwell, 3)},0,0,0,0,"
+                       f"[0,0,0,0,0,0,0,0,0],0,{_n(a.crater_dwell, 3)},{fill},0,0,"
+                       "[0,0,0,0,0,0,0,0,0],0];")
+        for name, a in self.weld.values():
+            out.append(f"  PERS welddata {name} := [{_n(a.speed * 1e3)},0,{_arcdata(a)},"
+                       "[0,0,0,0,0,0,0,0,0]];")
+        for name, a in self.weave.values():
+            w = a.weave
+            if not w:
+                out.append(f"  PERS weavedata {name} := [0,0,0,0,0,0,0,0,0,0,0,0,0,0,0];")
+                continue
+            out.append(f"  ! {name}: the scene's [weave]; not switched on (no \\Weave): the "
+                       "targets follow the planned, woven torch path")
+            if w["shape"] not in ("zigzag",):
+                out.append(f"  ! {name}: the scene's {w['shape']} sweep has no ABB weave shape; "
+                           "written as zigzag")
+            out.append(f"  PERS weavedata {name} := [{WEAVE_SHAPE[w['shape']]},0,"
+                       f"{_n(w['wavelength_m'] * 1e3)},{_n(2e3 * w['amplitude_m'])},0,"
+                       f"{_n(w['dwell_left_m'] * 1e3)},{_n(w['dwell_centre_m'] * 1e3)},"
+                       f"{_n(w['dwell_right_m'] * 1e3)},0,0,0,0,0,0,0];")
+        return out
+
+
+def _process_data(desc: ProgramDescription, proc: _Process) -> list[str]:
+    v = max(a.speed for _, a in proc.weld.values()) * 1e3
+    return proc.lines() + [
+        "  ! vWeld: the TCP speed argument of the Arc instructions (RobotWare Arc moves at",
+        "  ! welddata's weld_speed while the arc burns)",
         f"  CONST speeddata vWeld := {_speed(v)};",
     ]
 
@@ -118,21 +191,24 @@ def _arc_kinds(moves: tuple[Move, ...]) -> list[str]:
 
 
 def _torch_line(m: Move, arc: str, to: str, via: str | None, speed: str, zone: str,
-                tool: str, wobj: str, ident: str, t_joint: str) -> str:
+                tool: str, wobj: str, ident: str, t_joint: str, proc: _Process) -> str:
+    seam, weld, weave = proc.names(m.arc)
     if m.kind == "joint":
         return f"    MoveAbsJ {to}{ident}, vAir \\T:={t_joint}, fine, {tool};"
     tail = f"{zone}, {tool} \\WObj:={wobj};"
     if arc == "start":
-        return f"    ArcLStart {to}{ident}, {speed}, seam1, weld1, fine, {tool} \\WObj:={wobj};"
+        return (f"    ArcLStart {to}{ident}, {speed}, {seam}, {weld}, fine, {tool} "
+                f"\\WObj:={wobj};")
     if arc in ("on", "end"):
         if m.kind == "circular":
             ins = "ArcCEnd" if arc == "end" else "ArcC"
-            head = f"    {ins} {via}, {to}{ident}, vWeld, seam1, weld1"
+            head = f"    {ins} {via}, {to}{ident}, vWeld, {seam}, {weld}"
         else:
             ins = "ArcLEnd" if arc == "end" else "ArcL"
-            head = f"    {ins} {to}{ident}, vWeld, seam1, weld1"
-        weave = "" if arc == "end" else " \\Weave:=weave1"
-        return f"{head}{weave}, {tail}"
+            head = f"    {ins} {to}{ident}, vWeld, {seam}, {weld}"
+        # a woven plan's targets carry the weave: its weavedata is declared, not switched on
+        wv = "" if (m.arc is not None and m.arc.weave) else f" \\Weave:={weave}"
+        return f"{head}{wv}, {tail}"
     if m.kind == "circular":
         return f"    MoveC {via}, {to}{ident}, {speed}, {tail}"
     return f"    MoveL {to}{ident}, {speed}, {tail}"
@@ -154,6 +230,7 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
     chain = kin.chain
     b1, b2 = _tables(desc, chain, slice(0, 6)), _tables(desc, kin.chain2, slice(6, 12))
     r1, r2 = _Task("T_ROB1"), _Task("T_ROB2")
+    proc = _Process(desc)
     arcs = _arc_kinds(desc.moves)
     v_app = max((m.speed for m in desc.moves if m.kind != "joint" and not m.weld),
                 default=desc.weld_speed)
@@ -175,7 +252,7 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
             to1 = r1.target("jointtarget", _jointtarget(q[:6], []), "j")
             to2 = r2.target("jointtarget", _jointtarget(q[6:12], []), "j")
             r1.body.append(_torch_line(m, arc, to1, None, "", "", "tTorch", "wobjPart", ident,
-                                       t_joint))
+                                       t_joint, proc))
             r2.body.append(f"    MoveAbsJ {to2}{ident}, vAir \\T:={t_joint}, fine, tGrip;")
             continue
         if m.kind == "circular":  # both on their own circle, through the same via sample
@@ -193,7 +270,7 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
             via1 = None
             r2.body.append(f"    MoveL {to2}{ident}, vPart, {zone}, tGrip;")
         r1.body.append(_torch_line(m, arc, to1, via1, _speed_name(m), zone, "tTorch",
-                                   "wobjPart", ident, t_joint))
+                                   "wobjPart", ident, t_joint, proc))
     for task in (r1, r2):
         task.body.append("    SyncMoveOff sync_off;")
     common = ['  PERS tasks task_list{2} := [["T_ROB1"],["T_ROB2"]];',
@@ -206,7 +283,7 @@ def _render_two_robot(desc: ProgramDescription) -> dict[str, str]:
              f"  PERS wobjdata wobjPart := [FALSE,FALSE,\"ROB_2\",{_pose(kin.wobj_uframe)},"
              "[[0,0,0],[1,0,0,0]]];",
              f"  CONST speeddata vApproach := {_speed(v_app * 1e3)};"]
-          + _process_data(desc) + r1.decl
+          + _process_data(desc, proc) + r1.decl
           + ["", "  PROC main()"] + r1.body + ["  ENDPROC", "ENDMODULE", ""])
     m2 = (["MODULE T_ROB2"] + _header(desc, "part robot ROB_2; its TCP tGrip is the work "
                                       "frame u, which holds wobjPart of T_ROB1") + common
@@ -221,6 +298,7 @@ def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
     chain = kin.chain
     b1 = _tables(desc, chain, slice(0, 6))
     r1 = _Task("T_ROB1")
+    proc = _Process(desc)
     arcs = _arc_kinds(desc.moves)
     v_app = max((m.speed for m in desc.moves if m.kind != "joint" and not m.weld),
                 default=desc.weld_speed)
@@ -235,7 +313,7 @@ def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
         if m.kind == "joint":
             to = r1.target("jointtarget", _jointtarget(q[:6], ext), "j")
             r1.body.append(_torch_line(m, arc, to, None, "", "", "tTorch", "wobjTable", "",
-                                       _n(max(m.duration, 0.0), 3)))
+                                       _n(max(m.duration, 0.0), 3), proc))
             continue
         via = None
         if m.kind == "circular":
@@ -245,7 +323,7 @@ def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
         to = r1.target("robtarget", _robtarget(m.torch, abb_confdata(chain, q[:6], b1), ext),
                        "p")
         r1.body.append(_torch_line(m, arc, to, via, _speed_name(m), zone, "tTorch",
-                                   "wobjTable", "", ""))
+                                   "wobjTable", "", "", proc))
     P0 = kin.positioner_base
     pb, qb = pose_mm_quat(P0)
     mod = (["MODULE T_ROB1"]
@@ -260,7 +338,7 @@ def _render_positioner(desc: ProgramDescription) -> dict[str, str]:
               f"  PERS wobjdata wobjTable := [FALSE,FALSE,\"STN1\",{_pose(kin.wobj_uframe)},"
               "[[0,0,0],[1,0,0,0]]];",
               f"  CONST speeddata vApproach := {_speed(v_app * 1e3)};"]
-           + _process_data(desc) + r1.decl
+           + _process_data(desc, proc) + r1.decl
            + ["", "  PROC main()"] + r1.body + ["  ENDPROC", "ENDMODULE", ""])
     return {"T_ROB1.mod": "\n".join(mod)}
 

@@ -11,11 +11,17 @@ MODULE T_ROB1
   PERS tooldata tTorch := [TRUE,[[0,0,303],[0.923879533,0,-0.382683432,0]],[1,[0,0,50],[1,0,0,0],0,0,0]];
   PERS wobjdata wobjPart := [FALSE,FALSE,"ROB_2",[[100,0,410],[0.707106781,0.707106781,0,0]],[[0,0,0],[1,0,0,0]]];
   CONST speeddata vApproach := [50,500,5000,1000];
-  ! process data: the weld speed is welddata's second component (mm/s); the other
-  ! components are the power source's schedules: placeholders, set them at the cell
-  PERS seamdata seam1 := [0.5,0.5,[0,0,0,0,0,0,0,0,0],0.5,0,0,0,0,[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0];
-  PERS welddata weld1 := [1,10,[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0]];
+  ! process data (RobotWare 6 Arc): welddata [weld_speed mm/s, org_weld_speed,
+  ! main_arc, org_arc]; arcdata [sched, mode, voltage V, wirefeed m/min, control,
+  ! current A, ...] from the scene's [schedule] (0: not given, the power source's);
+  ! seamdata: ign_move_delay = start dwell, fill_time = crater dwell (s), gas
+  ! pre- and postflow 0 (the cell's, not planned); weavedata [shape, type, length,
+  ! width, height, dwell_left, dwell_center, dwell_right (mm), ...]
+  PERS seamdata seam1 := [0,0,[0,0,0,0,0,0,0,0,0],0,0,0,0,0,[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0,0,[0,0,0,0,0,0,0,0,0],0];
+  PERS welddata weld1 := [10,0,[0,0,0,0,0,0,0,0,0],[0,0,0,0,0,0,0,0,0]];
   PERS weavedata weave1 := [0,0,0,0,0,0,0,0,0,0,0,0,0,0,0];
+  ! vWeld: the TCP speed argument of the Arc instructions (RobotWare Arc moves at
+  ! welddata's weld_speed while the arc burns)
   CONST speeddata vWeld := [10,500,5000,1000];
   CONST jointtarget j1 := [[5,-25,25,0,35,10],[9E9,9E9,9E9,9E9,9E9,9E9]];
   CONST jointtarget j2 := [[10,-20,30,5,40,15],[9E9,9E9,9E9,9E9,9E9,9E9]];
@@ -33,7 +39,7 @@ MODULE T_ROB1
     MoveAbsJ j1 \ID:=10, vAir \T:=0.1, fine, tTorch;
     MoveAbsJ j2 \ID:=20, vAir \T:=0.2, fine, tTorch;
     ArcLStart p3 \ID:=30, vApproach, seam1, weld1, fine, tTorch \WObj:=wobjPart;
-    ArcCEnd p4, p5 \ID:=40, vWeld, seam1, weld1, fine, tTorch \WObj:=wobjPart;
+    ArcCEnd p4, p5 \ID:=40, vWeld, seam1, weld1 \Weave:=weave1, fine, tTorch \WObj:=wobjPart;
     MoveAbsJ j6 \ID:=50, vAir \T:=0.2, fine, tTorch;
     SyncMoveOff sync_off;
   ENDPROC
