@@ -12,7 +12,11 @@ trajectory it would produce, sampled every dt.
   with it). Each move lasts the longest of its tasks' path length / TCP speed and orientation
   angle / orientation speed. Moves between two stop points make one run whose time law ramps
   the speed up and down at the programmed path acceleration (PathAccLim, $ACC.CP), C2.
-  Corner blending in zones (z0, C_DIS 0.3 mm) is not modelled: the path passes the targets.
+  At a fly-by point (zN, z0 = 0.3 mm; C_DIS with $APO.CDIS mm) the path blends into the next
+  move's: from where the move is the zone radius short of the target (in its path time) to as
+  far into the next move, the commanded pose goes from the one move's path, extended beyond its
+  target, to the other's with a C2 smooth step (positions linearly, orientations on the
+  geodesic); the two meet at the target, so the blend passes it and stays within the zone.
 * A move's ``dwell_after`` (seamdata ign_move_delay / fill_time, KRL WAIT SEC with the arc
   on) holds the robots at its stop point, welding, for that time.
 * Joints: each sample's TCP pose is solved on the configuration its move's target names
@@ -111,6 +115,18 @@ class _Path:
         w = Rotation.from_matrix(R0.T @ back).as_rotvec()
         out[:, :3, :3] = _exp(phi[:, None] * n) @ R0 @ _exp(lam[:, None] * w)
         return out
+
+
+def _blend(A: np.ndarray, B: np.ndarray, sg: np.ndarray) -> np.ndarray:
+    """Poses (K, 4, 4) (or axes (K, k)) from A (sg = 0) to B (sg = 1): positions and axes
+    linearly, orientations on the geodesic."""
+    if A.ndim == 2:
+        return A + sg[:, None] * (B - A)
+    out = A.copy()
+    out[:, :3, 3] = A[:, :3, 3] + sg[:, None] * (B[:, :3, 3] - A[:, :3, 3])
+    w = Rotation.from_matrix(np.swapaxes(A[:, :3, :3], -1, -2) @ B[:, :3, :3]).as_rotvec()
+    out[:, :3, :3] = A[:, :3, :3] @ _exp(sg[:, None] * w)
+    return out
 
 
 def _exp(W: np.ndarray) -> np.ndarray:
@@ -235,21 +251,63 @@ class _Machine:
         u = prof.s[1:]
         edges = np.cumsum([0.0] + [p[5] for p in plans])
         which = np.clip(np.searchsorted(edges, u, side="left") - 1, 0, len(plans) - 1)
+        # the zone blends of the fly-by points: half-width (in u, s at the programmed speed) of
+        # the window around each inner edge: the time the move takes to cover its zone radius
+        tau = np.zeros(len(plans) + 1)
+        for k in range(len(plans) - 1):
+            step, tp, cp, _, _, d = plans[k]
+            length = max(tp.length, cp.length if cp is not None else 0.0)
+            if step[0].zone > 0.0 and length > 0.0 and d > 0.0:
+                tau[k + 1] = min(step[0].zone / length * d, 0.5 * d, 0.5 * plans[k + 1][5])
+
+        def poses(k: int, uu: np.ndarray):
+            """Move k's commanded torch, carrier and axes at u (its path extended beyond its
+            ends, for the blends)."""
+            step, tp, cp, ext0, ext1, d = plans[k]
+            lam = (uu - edges[k]) / d if d > 0 else np.ones(len(uu))
+            return (tp.at(lam), None if cp is None else cp.at(lam),
+                    None if ext1 is None else ext0 + lam[:, None] * (ext1 - ext0))
+
+        def blended(k: int, uu: np.ndarray):
+            """Move k's commanded poses at its samples u, blended with its neighbours' inside
+            the zones (a C2 smooth step between the two moves' extended paths, which meet at
+            the fly-by target)."""
+            out = list(poses(k, uu))
+            for edge, other in ((k + 1, k + 1), (k, k - 1)):
+                h = tau[edge]
+                if h <= 0.0 or other < 0 or other >= len(plans):
+                    continue
+                w = np.flatnonzero(np.abs(uu - edges[edge]) < h)
+                if not len(w):
+                    continue
+                sg = (uu[w] - (edges[edge] - h)) / (2.0 * h)
+                sg = sg ** 3 * (10.0 - 15.0 * sg + 6.0 * sg ** 2)
+                mine = poses(k, uu[w])
+                theirs = poses(other, uu[w])
+                a, b = (mine, theirs) if other > k else (theirs, mine)
+                for j in range(3):
+                    if out[j] is not None:
+                        out[j][w] = _blend(a[j], b[j], sg)
+            return out
+
         for k, (step, tp, cp, ext0, ext1, d) in enumerate(plans):
             sel = which == k
-            lam = np.clip((u[sel] - edges[k]) / d, 0.0, 1.0) if d > 0 else np.ones(sel.sum())
-            lam = np.concatenate([lam, [1.0]])   # the target itself, for the configuration
-            T_rel = tp.at(lam)
+            T_rel, C_rel, axes = blended(k, u[sel])
+            # the target itself, for the configuration
+            T_rel = np.concatenate([T_rel, tp.at(np.ones(1))])
+            if C_rel is not None:
+                C_rel = np.concatenate([C_rel, cp.at(np.ones(1))])
+            if axes is not None:
+                axes = np.concatenate([axes, ext1[None]])
             m = step[0]
             if self.two:
-                q2, ok2 = kin.solve_carrier(cp.at(lam), step[1].to.bits, q[6:12])
+                q2, ok2 = kin.solve_carrier(C_rel, step[1].to.bits, q[6:12])
                 q1, ok1 = kin.solve_torch(T_rel, q2, m.to.bits, q[:6])
                 qs = np.hstack([q1, q2])
                 ok = ok1 & ok2
                 _check_conf(step[1].where, "the part robot", q2[-1], step[1].to,
                             self.tl.issues)
             else:
-                axes = ext0 + lam[:, None] * (ext1 - ext0)
                 q1, ok = kin.solve_torch(T_rel, axes, m.to.bits, q[:6])
                 qs = np.hstack([q1, axes])
             if not ok[-1]:

@@ -75,7 +75,8 @@ class ReadMove:
     of a PTP; ``stop`` a stop point at the end; ``weld`` the arc burns during the move;
     ``ident`` its \\ID (synchronized moves) or None; ``where`` "file:line"; ``arc`` the
     process data it names (:class:`ReadArc`, on the moves of a weld and the move into it) and
-    ``dwell_after`` s at rest, arc on, after the move."""
+    ``dwell_after`` s at rest, arc on, after the move; ``zone`` the fly-by zone's radius (m,
+    0 at a stop point) within which the path blends into the next move's."""
 
     kind: str
     to: ReadTarget
@@ -90,6 +91,7 @@ class ReadMove:
     ident: int | None = None
     arc: "ReadArc | None" = None
     dwell_after: float = 0.0
+    zone: float = 0.0
 
 
 @dataclass(frozen=True)

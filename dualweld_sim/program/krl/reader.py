@@ -186,6 +186,7 @@ def read(folder: Path) -> ReadProgram:
     tool = base = None
     unit = ""
     vel_cp, acc_cp = None, np.inf
+    cdis_mm = 0.0
     vel_ax, acc_ax = np.full(6, 100.0), np.full(6, 100.0)
     vel_ex, acc_ex = np.full(6, 100.0), np.full(6, 100.0)
     arc = False
@@ -236,7 +237,7 @@ def read(folder: Path) -> ReadProgram:
                 if val.upper() != want:
                     raise fail(where, f"{var} = {val} is not read (only {want})")
             elif var == "$APO.CDIS":
-                real(val, where)
+                cdis_mm = real(val, where)
             elif var == "$VEL.CP":
                 vel_cp = real(val, where)
                 sched = arcdat(val, where)
@@ -280,7 +281,8 @@ def read(folder: Path) -> ReadProgram:
                 via, to = None, e6pos(args, where)
             moves.append(ReadMove("circular" if via is not None else "linear", to, where,
                                   via=via, speed=vel_cp, stop=not cdis, weld=weld,
-                                  arc=sched if weld else None))
+                                  arc=sched if weld else None,
+                                  zone=cdis_mm * 1e-3 if cdis else 0.0))
         if ends:
             arc = ends[-1]
     if not ended:

@@ -338,10 +338,14 @@ class _Task:
             raise fail(self.where(d.line), "speeddata is [v_tcp, v_ori, v_leax, v_reax] > 0")
         return float(s[0]) * 1e-3, float(np.deg2rad(s[1]))
 
-    def zone(self, v: Any, line: int) -> bool:
+    def zone(self, v: Any, line: int) -> tuple[bool, float]:
+        """(stop point, zone radius m): fine, or the predefined zN (N mm; z0: 0.3 mm)."""
         if not (isinstance(v, tuple) and _ZONE.match(v[1])):
             raise fail(self.where(line), f"zone: fine or zN expected, got {v!r}")
-        return v[1] == "fine"
+        if v[1] == "fine":
+            return True, 0.0
+        n = int(v[1][1:])
+        return False, (0.3 if n == 0 else float(n)) * 1e-3
 
 
 #: weave_shape numbers of RobotWare Arc weavedata
@@ -458,7 +462,7 @@ def _read_task(mod: _Module) -> tuple[ReadTask, list[tuple[int | None, str]]]:
             wobj_T = _pose(wv[3], ww) @ _pose(wv[4], ww)
             unit = wv[2]
         v, vo = t.speed(a["speed"], st.line)
-        stop = t.zone(a["zone"], st.line)
+        stop, zone = t.zone(a["zone"], st.line)
         to = t.target(a["to"], st.line)
         via = t.target(a["via"], st.line) if "via" in a else None
         if ins == "MoveAbsJ":
@@ -495,7 +499,7 @@ def _read_task(mod: _Module) -> tuple[ReadTask, list[tuple[int | None, str]]]:
         if dwell > 0 and not stop:
             raise fail(where, f"{ins} dwells {dwell:g} s at a fly-by point (zone): use fine")
         moves.append(ReadMove(kind, to, where, via=via, speed=v, v_ori=vo, stop=stop,
-                              weld=weld, ident=ident, arc=arc, dwell_after=dwell))
+                              weld=weld, ident=ident, arc=arc, dwell_after=dwell, zone=zone))
     if in_sync:
         raise fail(f"{mod.file}:{mod.body[-1].line if mod.body else 1}",
                    "SyncMoveOn without SyncMoveOff")
