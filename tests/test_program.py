@@ -515,3 +515,58 @@ def test_a_schedule_other_than_the_plan_is_reported(case, edit, message, tmp_pat
     d = registry.get(dialect)
     bad = schedule_mismatches(run, d.read(tmp_path / d.folder))
     assert bad and any(message in b for b in bad), bad
+
+
+def test_a_fly_by_corner_blends_inside_its_zone(tmp_path):
+    """Two straight moves meeting at a right-angle corner: with a fly-by zone the commanded tip
+    turns smoothly inside the zone and passes the corner; without one its speed jumps there."""
+    from dataclasses import replace
+
+    from dualweld_sim.program.controller import run_program
+    from dualweld_sim.program.readback import ReadProgram
+
+    run = _positioner_run()
+    write_programs(run, lambda n: tmp_path / n)
+    prog = registry.get("krl").read(tmp_path / "krl")
+    task = prog.tasks[0]
+    ptp = [m for m in task.moves if m.kind == "joint"][:2]
+    lin = next(m for m in task.moves if m.kind == "linear")
+    P0 = lin.to.pose
+    corner, end = P0.copy(), P0.copy()
+    corner[:3, 3] += [0.004, 0.0, 0.0]
+    end[:3, 3] += [0.004, 0.004, 0.0]
+    kin = cells.kinematics(run.cell, run.info["kinematics"])
+    n = run.q.shape[1]
+    v, r = lin.speed, 0.3e-3
+
+    def tip(zone: float):
+        moves = ptp + [lin, replace(lin, to=replace(lin.to, pose=corner), stop=False, zone=zone),
+                       replace(lin, to=replace(lin.to, pose=end))]
+        p = ReadProgram("krl", (replace(task, moves=tuple(moves), path_accel=np.inf),))
+        tl = run_program(p, kin, 0.001, np.full(n, 10.0), np.full(n, 100.0))
+        assert not tl.issues and tl.unreached == 0
+        return tl.torch[:, :3, 3]
+
+    for zone in (r, 0.0):
+        x = tip(zone)
+        at_p0 = np.flatnonzero(np.linalg.norm(x - P0[:3, 3], axis=1) < 1e-9)
+        x = x[at_p0[-1]:]
+        acc = np.linalg.norm(np.diff(x, 2, axis=0), axis=1) / 1e-6
+        # distance from the two legs of the corner
+        rel = x - corner[:3, 3]
+        d = np.minimum(np.where(rel[:, 0] <= 0, np.abs(rel[:, 1]) + np.abs(rel[:, 2]), np.inf),
+                       np.where(rel[:, 1] >= 0, np.abs(rel[:, 0]) + np.abs(rel[:, 2]), np.inf))
+        d = np.minimum(d, np.linalg.norm(rel, axis=1))
+        if zone:
+            blended_acc = acc.max()
+            assert d.max() <= r                              # inside the zone
+            assert np.min(np.linalg.norm(rel, axis=1)) < 1e-6     # passes the corner
+        else:
+            assert d.max() < 1e-9                            # exactly on the legs
+            # the speed turns by 90 deg in one sample: v sqrt(2) / dt
+            assert acc.max() > 0.5 * v * np.sqrt(2) / 1e-3
+    # X = A + s(B - A) over the window 2 r / v with the quintic step s: X'' = dv / (2 r / v)
+    # (2 s' + s'' (s - 1/2)) in the step's own variable, at most 3.75 (at the middle), dv =
+    # v sqrt(2) for the right angle
+    peak = 3.75 * np.sqrt(2) * v * v / (2 * r)
+    assert 0.9 * peak <= blended_acc <= 1.05 * peak
