@@ -62,7 +62,8 @@ def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, g
     return PassData(t=plan.t, q_plan=plan.q, q_sim=q_sim, geo_plan=geo_plan, geo_sim=geo_sim,
                     weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
                     seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
-                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel)
+                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel,
+                    passes=plan.passes)
 
 
 def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None = None,
@@ -104,6 +105,10 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
                           for s in plan.segments], "cycle_time": cycle_time(plan),
              "weld_schedule": schedule_report(scene.schedule, plan),
              **analysis.sections}
+    if plan.passes is not None:  # [[passes]]: each pass's offsets, angles and checks
+        from .checks.passes import pass_report
+
+        extra["passes"] = pass_report(pd, plan, scene.limits, sim.contacts, sim.warnings)
     report = build_report(scene.name, checks, metrics, joints.table(),
                           {"weld": weld_summary(plan), **extra})
     report["remedies"] = remedies(report, scene_arg(scene.path), getattr(kind, "remedy_hints", {}))

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +31,9 @@ class PassData:
     upper: np.ndarray
     vmax: np.ndarray
     amax: np.ndarray
+    #: the layers of a multi-pass plan (``planning.passes.PassLayout``; None for one pass): the
+    #: torch axis is then each pass's, and the pass offsets are checked
+    passes: Any = None
 
 
 def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -47,7 +51,10 @@ def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarr
     t_world = np.einsum("nij,nj->ni", R_u, pd.seam_t[idx])
     y_world = np.cross(n_world, t_world)
     R_S = np.stack([t_world, y_world, n_world], axis=-1)
-    axis_des = R_S @ pd.T_S_T1[:3, 2]
+    if pd.passes is None:
+        axis_des = R_S @ pd.T_S_T1[:3, 2]
+    else:  # each pass's own torch angles
+        axis_des = np.einsum("nij,nj->ni", R_S, pd.passes.seam_axis(idx))
     torch = tf.angle_between(geo.axis[w], axis_des)
     return pd.t[w], dev, downhand, torch
 
@@ -126,6 +133,12 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     checks.append(upper_bound("torch_angle_deviation", np.maximum(torch_s, torch_p), tw,
                               limits.max_torch_angle_deviation, "deg", np.rad2deg(1.0),
                               detail="torch axis vs its set work/travel angles"))
+    pass_metrics = {}
+    if pd.passes is not None:
+        from .passes import pass_offset_check
+
+        chk, pass_metrics = pass_offset_check(pd)
+        checks.append(chk)
     nwarn = sum(warnings.values())
     checks.append(Check("mujoco_warnings", nwarn == 0, float(nwarn), 0.0, "count", None,
                         ", ".join(f"{k}: {v}" for k, v in warnings.items())))
@@ -145,5 +158,6 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
                        for c in contacts],
         "weld_time_s": float(len(tw) * dt),
         "pass_time_s": float(t[-1] - t[0]),
+        **pass_metrics,
     }
     return checks, metrics

@@ -53,7 +53,8 @@ class Plan:
     unit tangent and surface normal in the cell's work frame (site ``work_frame``); seam_time
     (M,) the pass time of each seam sample (s); T_S_T1 (4, 4) the set torch frame in the seam
     frame; failure when planning stopped (the samples are those planned up to it); notes for
-    the log; detail the planner's own record (the cell's metrics and plots read it).
+    the log; detail the planner's own record (the cell's metrics and plots read it); passes the
+    layers of a multi-pass plan (T_S_T1 is then its first pass's).
     """
 
     t: np.ndarray
@@ -68,6 +69,8 @@ class Plan:
     failure: PlanFailure | None = None
     notes: list[str] = field(default_factory=list)
     detail: Any = None
+    #: the layers of a multi-pass plan (``planning.passes.PassLayout``); None for one pass
+    passes: Any = None
 
     def segment_spans(self) -> list[tuple[str, float, float]]:
         """(name, t0, t1) of each segment, for plots."""

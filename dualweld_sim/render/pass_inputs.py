@@ -77,12 +77,16 @@ class BeadPath:
             frame.
         site: name of the model site whose frame the points are in (e.g. the workpiece frame;
             the part may move with a positioner).
+        rgba: the bead's colour, or None for the settings' (several beads, e.g. the layers
+            of a multi-pass weld, each in its own colour).
     """
 
     points: np.ndarray
     normals: np.ndarray | None = None
     count: np.ndarray | None = None
     site: str = "work_frame"
+    #: this bead's colour (RGBA in [0, 1]); None: ``VideoSettings.bead_rgba``
+    rgba: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.points is None:

@@ -96,7 +96,7 @@ def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: n
     name -> worst time (s), see :func:`status_lines`), an ARC ON badge and the robots' names
     (``robots``) on them; ``output`` the scene's OutputSpec (size, rate). ``preview``: a
     quarter of the size (at most 480x270) at 10 frames/s, for iterating on a scene."""
-    from .pass_inputs import BeadPath, Frames, Overlay
+    from .pass_inputs import Frames, Overlay
     from .video import VideoSettings, default_progress, render_pass
 
     width, height, fps = video_size(output.width, output.height, output.fps, preview)
@@ -110,21 +110,56 @@ def render_plan_video(path: Path, model: mujoco.MjModel, plan: Plan, qpos_sim: n
         seg_of[s.i0:s.i1 + 1] = s.name
     speed = weld_speed_at(plan) * 1e3
     status = status_lines(times, failing)
+    pass_of = pass_label_at(plan)
     overlay = []
     for f, i in enumerate(rows):
         arc = (f"arc ON   weld speed {speed[i]:5.1f} mm/s" if w[i] >= 0 else
-               "arc off  (air move)")
+               "arc off  (air move)") + pass_of[i]
         overlay.append([f"{scene_name}   t = {times[f]:6.2f} s   {seg_of[i]}", arc,
                         status[f][0]])
     settings = VideoSettings(width=width, height=height, fps=fps)
     cb = default_progress(len(times)) if progress else None
     render_pass(model, Frames(times, qpos_sim[rows]), path,
-                bead=BeadPath(plan.seam_p, normals=plan.seam_n, count=laid[rows],
-                              site="work_frame"),
+                bead=plan_beads(plan, laid[rows]),
                 overlay=Overlay(overlay, ok=[ok for _, ok in status],
                                 labels=robot_labels(model, robots),
                                 badge=["ARC ON" if w[i] >= 0 else None for i in rows]),
                 settings=settings, progress=cb)
+
+
+def pass_label_at(plan: Plan) -> list[str]:
+    """(N,) the overlay's pass label at each sample: "   pass fill1 (2/3)" in a multi-pass
+    plan (the pass of the sample's segment), "" otherwise."""
+    out = [""] * len(plan.t)
+    if plan.passes is None:
+        return out
+    names = list(plan.passes.names)
+    for s in plan.segments:
+        if s.pass_name in names:
+            label = f"   pass {s.pass_name} ({names.index(s.pass_name) + 1}/{len(names)})"
+            out[s.i0:s.i1 + 1] = [label] * (s.i1 + 1 - s.i0)
+    return out
+
+
+def plan_beads(plan: Plan, laid: np.ndarray):
+    """The bead(s) of the MP4 for ``laid`` (F,) seam samples laid per frame: one along the
+    plan's seam, or with passes one per pass (its seam samples, its colour,
+    ``planning.passes.pass_rgba``), so the layers show."""
+    from ..planning.passes import pass_rgba
+    from .pass_inputs import BeadPath
+
+    if plan.passes is None:
+        return BeadPath(plan.seam_p, normals=plan.seam_n, count=laid, site="work_frame")
+    beads = []
+    for k in range(len(plan.passes.names)):
+        idx = np.flatnonzero(plan.passes.pass_of == k)
+        if not len(idx):
+            continue
+        a, b = int(idx[0]), int(idx[-1]) + 1
+        beads.append(BeadPath(plan.seam_p[a:b], normals=plan.seam_n[a:b],
+                              count=np.clip(laid - a, 0, b - a).astype(float),
+                              site="work_frame", rgba=pass_rgba(k)))
+    return beads
 
 
 #: ``--preview``: frame width (px, at most) and rate (frames/s)

@@ -515,14 +515,15 @@ def make_renderer(model: mujoco.MjModel,
             "mujoco") from exc
 
 
-def _check_pass(model: mujoco.MjModel, frames: Frames, bead: BeadPath | None,
+def _check_pass(model: mujoco.MjModel, frames: Frames,
+                bead: BeadPath | Sequence[BeadPath] | None,
                 overlay: Overlay | None, settings: VideoSettings) -> None:
     """Check the settings and each input group against the model (nq) and the frame count
     (InputError); warn when the frames' median spacing (s) is not ``1 / settings.fps``."""
     _check_settings(settings)
     frames.checked(model)
-    if bead is not None:
-        bead.checked(len(frames))
+    for b in _bead_list(bead):
+        b.checked(len(frames))
     if overlay is not None:
         overlay.checked(len(frames))
     med = frames.median_spacing()
@@ -531,15 +532,43 @@ def _check_pass(model: mujoco.MjModel, frames: Frames, bead: BeadPath | None,
                        "at %.3gx real time", med, 1.0 / settings.fps, 1.0 / (med * settings.fps))
 
 
-def _bead_geometry(model: mujoco.MjModel, bead: BeadPath | None, nframes: int,
-                   settings: VideoSettings) -> _Bead | None:
+def _bead_list(bead: BeadPath | Sequence[BeadPath] | None) -> list[BeadPath]:
+    """``bead`` as a list of beads (none for None)."""
+    if bead is None:
+        return []
+    return [bead] if isinstance(bead, BeadPath) else list(bead)
+
+
+class _BeadGroup:
+    """Several beads drawn together (the layers of a multi-pass weld), as one ``_Bead``."""
+
+    def __init__(self, beads: list[_Bead]):
+        self.beads = beads
+
+    def simplify(self, tol: float) -> None:
+        for b in self.beads:
+            b.simplify(tol)
+
+    def world_points(self, data: mujoco.MjData) -> np.ndarray:
+        return np.concatenate([b.world_points(data) for b in self.beads])
+
+    def add_to_scene(self, data: mujoco.MjData, scene: mujoco.MjvScene, frame: int,
+                     height: int) -> int:
+        return sum(b.add_to_scene(data, scene, frame, height) for b in self.beads)
+
+
+def _bead_geometry(model: mujoco.MjModel, bead: BeadPath | Sequence[BeadPath] | None,
+                   nframes: int, settings: VideoSettings) -> _Bead | _BeadGroup | None:
     """The drawable bead of ``bead`` (its points in its site's frame, m; tubes of
-    ``settings.bead_radius`` m), or None when there is no bead or it has no points.
-    Raises InputError when the site is not in the model."""
-    if bead is None or len(bead.points) == 0:
+    ``settings.bead_radius`` m; several beads drawn as one group, each in its own ``rgba``), or
+    None when there is no bead or it has no points. Raises InputError when the site is not in
+    the model."""
+    drawn = [_Bead(model, b.site, b.points, b.counts(nframes), settings.bead_radius,
+                   b.rgba if b.rgba is not None else settings.bead_rgba, normals=b.normals)
+             for b in _bead_list(bead) if len(b.points)]
+    if not drawn:
         return None
-    return _Bead(model, bead.site, bead.points, bead.counts(nframes), settings.bead_radius,
-                 settings.bead_rgba, normals=bead.normals)
+    return drawn[0] if len(drawn) == 1 else _BeadGroup(drawn)
 
 
 @contextlib.contextmanager
@@ -673,7 +702,8 @@ def _finish(nframes: int, out_path: pathlib.Path, t_start: float) -> RenderStats
 
 
 def render_pass(model: mujoco.MjModel, frames: Frames, out_path: pathlib.Path | str, *,
-                bead: BeadPath | None = None, overlay: Overlay | None = None,
+                bead: BeadPath | Sequence[BeadPath] | None = None,
+                overlay: Overlay | None = None,
                 settings: VideoSettings = VideoSettings(), progress: ProgressFn | None = None,
                 renderer: mujoco.Renderer | None = None) -> RenderStats:
     """Render a joint trajectory to an H.264 MP4, one video frame per row of ``frames.qpos``.
@@ -695,7 +725,7 @@ def render_pass(model: mujoco.MjModel, frames: Frames, out_path: pathlib.Path | 
             otherwise).
         out_path: the ``.mp4`` to write; its directory is created if missing.
         bead: the seam polyline in a site frame and how much of it is laid per frame (F
-            counts); ``None`` draws no bead.
+            counts), or several (each in its own ``rgba``); ``None`` draws no bead.
         overlay: per-frame text lines and status (F entries each); ``None`` draws no text.
         settings: size, camera, flags, bead look and encoder settings.
         progress: called as ``progress(frames_done, frames_total)`` after every frame (see

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..checks.check import Check
 from .cycle_table import cycle_markdown
+from .pass_table import passes_markdown
 from .remedy import remedies_markdown
 from .weld_summary import weld_markdown
 
@@ -67,6 +68,7 @@ def report_markdown(report: dict, run_info: dict[str, str] | None = None) -> str
         lines.append(f"| {c['name']} | {'pass' if c['passed'] else '**FAIL**'} | "
                      f"{c['value']:.6g} | {c['limit']:.6g} | {c['unit']} | {t} | "
                      f"{c['detail']} |")
+    lines += passes_markdown(report)
     lines += ["", "## Metrics", ""]
     for k, v in report["metrics"].items():
         if k == "collisions":

@@ -89,6 +89,10 @@ def _values(r: SceneReader, table: str, d: dict, base: ArcSchedule) -> ArcSchedu
                    speed=base.speed if speed is None else speed * 1e-3)
 
 
+#: one schedule table's values over ``base`` (``[passes.schedule]`` reads its pass's with it)
+segment_values = _values
+
+
 def read_schedule(r: SceneReader) -> WeldSchedule:
     """``[schedule]`` and its ``[[schedule.segments]]`` (none: no electrical data, no dwell)."""
     d = r.table("schedule", required=False)

@@ -79,18 +79,31 @@ def view_data(rec: Any) -> dict[str, Any]:
         seam_t=plan.seam_t.astype(np.float32), bead_link=link,
         seam_fail=seam_sample_failures(w, series, m))
     roles = getattr(rec.joints, "roles", {}) or {}
+    passes = _passes(plan, arrays)
     return {
         "scene": rec.scene.name, "passed": bool(rec.report["passed"]),
         "failed_checks": list(rec.report["failed_checks"]), "model": desc,
         "frames": {"count": int(len(rows)), "stride": stride},
         "seam": {"count": m, "site": "work_frame", "bead_radius": BEAD_RADIUS,
                  "lift": BEAD_RADIUS * 1.5},
-        "segments": [{"name": s.name, "t0": s.t0, "t1": s.t1, "welding": s.welding}
-                     for s in plan.segments],
+        "segments": [{"name": s.name, "t0": s.t0, "t1": s.t1, "welding": s.welding,
+                      **({"pass": s.pass_name} if passes else {})} for s in plan.segments],
+        **({"passes": passes} if passes else {}),
         "robots": [{"name": r, "role": roles.get(r, "")} for r in rec.joints.robots()],
         "video_camera": VIDEO_CAMERA, "checks": checks,
         "arrays": {k: _pack(v) for k, v in arrays.items()},
     }
+
+
+def _passes(plan, arrays: dict) -> list[dict]:
+    """A multi-pass plan's passes for the page (name, bead colour RGB), with the pass of each
+    seam sample in ``arrays["seam_pass"]``; none (and no array) for one pass."""
+    if plan.passes is None:
+        return []
+    from ..planning.passes import pass_rgba
+
+    arrays["seam_pass"] = np.asarray(plan.passes.pass_of, dtype=np.uint8)
+    return [{"name": n, "rgb": list(pass_rgba(k)[:3])} for k, n in enumerate(plan.passes.names)]
 
 
 def render_page(data: dict[str, Any]) -> str:

@@ -87,8 +87,14 @@ class ZhangCell:
         from ...sim.simulate import joint_qpos_index
 
         arm1, arm2 = task.arms
-        return plan_pass(task, arm1, clearance=ClearanceProbe(
-            model, joint_qpos_index(model, JOINT_NAMES)), arm2=arm2)
+        probe = ClearanceProbe(model, joint_qpos_index(model, JOINT_NAMES))
+        if task.passes:  # [[passes]]: each pass planned as one, joined by air moves
+            from .planner.passes import plan_passes
+
+            return plan_passes(task, arm1, probe, arm2,
+                               lambda sc, ref: plan_pass(sc, arm1, clearance=probe, arm2=arm2,
+                                                         r1_ref=ref))
+        return plan_pass(task, arm1, clearance=probe, arm2=arm2)
 
     def analyse(self, task: ZhangScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
         return Analysis(sections={"frames": {"T_R1_R2": task.T_R1_R2.tolist(),

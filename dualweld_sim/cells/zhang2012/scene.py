@@ -22,6 +22,7 @@ from ...kinematics.branches import LIMIT_TOL
 from ...planning.weave import (AMPLITUDE_MM, DWELL_S, FREQUENCY_HZ, SHAPES as WEAVE_SHAPES,
                                WAVELENGTH_MM, WeaveSpec)
 from ...scenefile.envelope import Envelope
+from ...scenefile.passes import PASS_KEYS, PassSpec, pass_schedules, read_passes
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
                                    read_geometry_seam, read_mesh_parts, resolve_geometry_seam,
                                    resolve_mesh_parts)
@@ -50,6 +51,7 @@ TABLES: dict[str, set[str]] = {
              "torch_roll_deg", "ramp_s", "lift_mm"},
     "weave": {"shape", "amplitude_mm", "wavelength_mm", "frequency_hz", "dwell_left_s",
               "dwell_centre_s", "dwell_right_s"},
+    "passes": PASS_KEYS,
 }
 _GRIP_KEYS = {"T2_in_u_xyz_mm", "T2_in_u_rpy_deg"}
 _WORKPIECE_KEYS = {
@@ -87,6 +89,9 @@ class WeldSpec:
     lift: float
     arcs: tuple[int, ...]
     weave: WeaveSpec | None = None
+    #: the pass's offset of the torch tip from the seam in the seam frame (m): lateral across
+    #: the groove (the weave's direction), vertical along the surface normal ([[passes]])
+    offset: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -117,6 +122,8 @@ class ZhangScene(Envelope):
     #: table as read, and the seam built from it (pieces welded as weld.arcs = 1..pieces)
     seam_spec: SeamSpec | None = None
     seam: SceneSeam | None = None
+    #: ``[[passes]]`` (scenefile/passes.py): the weld passes in order; () for one plain pass
+    passes: tuple[PassSpec, ...] = ()
 
     @property
     def robot_model(self) -> str:
@@ -173,13 +180,18 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
     floor = _floor(r, rb, sources)
     if T12 is not None:
         _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm", sources[1])
+    weld = _weld(r, arcs)
+    passes = read_passes(r, env.schedule, lambda table, d: _weave(r, table, d))
+    _check_pass_segments(r, env.schedule, passes, weld.arcs)
     fields = dict(
         env.fields(), robot1=sources[0], robot2=sources[1], T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
         T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
-        seam_alpha=float(alpha), weld=_weld(r, arcs),
+        seam_alpha=float(alpha), weld=weld, passes=passes,
         **floor,
         home=home, workpiece_type=wtype, parts=parts,
         seam_spec=None if seam_read is None else seam_read.spec)
+    if passes:  # the whole plan's schedule: <pass>_weld_arc<k> of every pass
+        fields["schedule"] = pass_schedules(passes, weld.arcs)
     return ZhangRead(source=r, fields=fields, calibration=calibration, seam_read=seam_read)
 
 
@@ -431,26 +443,43 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
     )
 
 
-def _weave(r: SceneReader) -> WeaveSpec | None:
-    """``[weave]`` (planning/weave.py): none without the table."""
-    if "weave" not in r.data:
-        return None
-    wv = r.table("weave")
-    shape = r.choice("weave", wv, "shape", "zigzag", sorted(WEAVE_SHAPES), "shape")
+def _check_pass_segments(r: SceneReader, schedule, passes: tuple[PassSpec, ...],
+                         arcs: tuple[int, ...]) -> None:
+    """With ``[[passes]]``, each ``[[schedule.segments]]`` entry names a pass's weld segment
+    ``<pass>_weld_arc<k>``."""
+    if not passes:
+        return
+    known = [f"{p.name}_weld_arc{k}" for p in passes for k in arcs]
+    for name in schedule.segments:
+        if name not in known:
+            raise r.fail("schedule.segments", f"segment {show(name)} is not a weld segment of "
+                         f"the passes (with [[passes]]: {', '.join(known)})", "segment")
+
+
+def _weave(r: SceneReader, table: str = "weave", wv: dict | None = None) -> WeaveSpec | None:
+    """``[weave]`` (planning/weave.py), or the weave table ``wv`` of ``table`` (e.g.
+    ``[passes.weave]``): none without the table."""
+    if wv is None:
+        if "weave" not in r.data:
+            return None
+        wv = r.table("weave")
+    else:
+        r.check_keys(table, wv, TABLES["weave"])
+    shape = r.choice(table, wv, "shape", "zigzag", sorted(WEAVE_SHAPES), "shape")
     if ("wavelength_mm" in wv) == ("frequency_hz" in wv):
-        raise r.fail("weave", "give exactly one of wavelength_mm and frequency_hz",
+        raise r.fail(table, "give exactly one of wavelength_mm and frequency_hz",
                      "wavelength_mm" if "wavelength_mm" in wv else None)
     return WeaveSpec(
         shape=shape,
-        amplitude=r.number("weave", wv, "amplitude_mm", lo=AMPLITUDE_MM[0],
+        amplitude=r.number(table, wv, "amplitude_mm", lo=AMPLITUDE_MM[0],
                            hi=AMPLITUDE_MM[1]) * 1e-3,
-        wavelength=r.number("weave", wv, "wavelength_mm", lo=WAVELENGTH_MM[0],
+        wavelength=r.number(table, wv, "wavelength_mm", lo=WAVELENGTH_MM[0],
                             hi=WAVELENGTH_MM[1]) * 1e-3 if "wavelength_mm" in wv else None,
-        frequency=r.number("weave", wv, "frequency_hz", lo=FREQUENCY_HZ[0], hi=FREQUENCY_HZ[1])
+        frequency=r.number(table, wv, "frequency_hz", lo=FREQUENCY_HZ[0], hi=FREQUENCY_HZ[1])
         if "frequency_hz" in wv else None,
-        dwell_left=r.number("weave", wv, "dwell_left_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_centre=r.number("weave", wv, "dwell_centre_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_right=r.number("weave", wv, "dwell_right_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]))
+        dwell_left=r.number(table, wv, "dwell_left_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
+        dwell_centre=r.number(table, wv, "dwell_centre_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
+        dwell_right=r.number(table, wv, "dwell_right_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]))
 
 
 # ----------------------------------------------------------------------------- steps of resolve

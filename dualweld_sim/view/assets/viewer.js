@@ -359,9 +359,17 @@
   beadGeo.setAttribute("position", new T.BufferAttribute(bpos, 3));
   beadGeo.setAttribute("normal", new T.BufferAttribute(bnrm, 3));
   beadGeo.setIndex(new T.BufferAttribute(bidx, 1));
-  beadGeo.setAttribute("rgb", new T.BufferAttribute(new Float32Array(bpos.length).fill(1), 3));
+  // one colour per pass of a multi-pass weld (D.passes, A.seam_pass), else the bead's orange
+  const brgb = new Float32Array(bpos.length).fill(1);
+  if (D.passes && A.seam_pass) {
+    for (let k = 0; k + 1 < nseam; k++) {
+      const c = D.passes[A.seam_pass[k]].rgb;
+      for (let v = 0; v < SIDES * 4; v++) brgb.set(c, 3 * (k * SIDES * 4 + v));
+    }
+  }
+  beadGeo.setAttribute("rgb", new T.BufferAttribute(brgb, 3));
   beadGeo.setDrawRange(0, 0);
-  const bead = new T.Mesh(beadGeo, litMaterial([1.0, 0.55, 0.1, 1.0]));
+  const bead = new T.Mesh(beadGeo, litMaterial(D.passes ? [1, 1, 1, 1] : [1.0, 0.55, 0.1, 1.0]));
   bead.userData = {label: "bead (the weld laid so far)"};
   seamNode.add(bead);
 
@@ -518,7 +526,7 @@
     hudLast = now;
     setText($("dw-time"), tNow.toFixed(2) + " / " + duration.toFixed(2) + " s");
     const s = segmentAt(tNow);
-    setText($("dw-seg"), s ? s.name : "");
+    setText($("dw-seg"), s ? (s.pass ? `pass ${s.pass} (${D.passes.findIndex(p => p.name === s.pass) + 1}/${D.passes.length}) · ` : "") + s.name : "");
     const on = arcOnAt(i);
     setText($("dw-arc"), on ? "ARC ON" : "arc off", on ? "arc on" : "arc");
     if (document.activeElement !== slider) slider.value = String(tNow);

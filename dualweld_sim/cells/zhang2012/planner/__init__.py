@@ -55,7 +55,7 @@ log = logging.getLogger(__name__)
 
 def plan_pass(scene: Scene, arm: Arm,
               clearance: Callable[[np.ndarray], float] | None = None,
-              arm2: Arm | None = None) -> Plan:
+              arm2: Arm | None = None, r1_ref: np.ndarray | None = None) -> Plan:
     """Plan the coordinated pass of ``scene`` for r1 = ``arm`` (the torch) and r2 = ``arm2``
     (the part; default a second ``arm``).
 
@@ -65,11 +65,13 @@ def plan_pass(scene: Scene, arm: Arm,
     sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin. Only if no
     combination's moves all clear with r1 lifted, a move may be made with r1 out of the way
     (``r1_retreat_<tag>``, the move, ``r1_return_<tag>``; see ``RETREAT_TURNS_DEG``).
+    ``r1_ref`` (6,) rad: r1's branch is the nearest to it among those that clear (a later
+    weld pass keeps the previous pass's torch branch).
     """
     arm2 = arm if arm2 is None else arm2
     ctx = pass_context(scene, arm, arm2)
     notes: list[str] = []
-    r1 = choose_r1_branch(ctx, arm, clearance, arm2)
+    r1 = choose_r1_branch(ctx, arm, clearance, arm2, q_ref=r1_ref)
     if r1 is None:
         return _failed(ctx, r1_failure(ctx, arm), notes)
     if not r1.clear:

@@ -131,4 +131,5 @@ def assemble(ctx: PassContext, q1_app: np.ndarray, tracks: list[np.ndarray],
                       seam_t=np.concatenate([a.frames.t for a in arcs]),
                       seam_n=np.concatenate([a.frames.n for a in arcs]),
                       seam_time=np.concatenate(seam_time), T_R1_T1=ctx.T_R1_T1,
-                      torch_angles=ctx.angles, spot=ctx.spot, failure=None, notes=notes)
+                      torch_angles=ctx.angles, spot=ctx.spot, failure=None, notes=notes,
+                      arcs=arcs)

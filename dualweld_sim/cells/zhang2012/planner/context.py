@@ -100,7 +100,7 @@ def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
         prof = weld_profile(length, speed, w.ramp, dt)
         frames = resample_arclength(arc, s_query=prof.s)
         y = lat = None
-        if w.weave is not None:
+        if w.weave is not None or any(w.offset):
             frames, y, lat = _woven(scene, frames, speed)
         arcs.append(WeldArc(k, frames, _flange2_targets(scene, work_frame_poses(spot, frames)),
                             start_dwell=sch.start_dwell, crater_dwell=sch.crater_dwell,
@@ -110,17 +110,23 @@ def weld_arcs(scene: Scene, spot: WeldSpot, dt: float) -> tuple[WeldArc, ...]:
 
 def _woven(scene: Scene, frames: SeamFrames, speed: float
            ) -> tuple[SeamFrames, np.ndarray, np.ndarray]:
-    """The seam frames with the scene's weave added to their points (tangent and normal kept:
-    downhand holds for the seam), the offsets (n,) m and their direction (n, 3)."""
+    """The seam frames with the scene's weave and the pass's offset (``weld.offset``: lateral
+    along the weave's direction, vertical along the normal) added to their points (tangent and
+    normal kept: downhand holds for the seam), the weave's offsets (n,) m and their direction
+    (n, 3)."""
     w = scene.weld
-    try:
-        weave = w.weave.at_speed(speed)
-    except ValueError as exc:
-        raise InputError(f"{scene.path.name}: [weave] {exc}") from None
+    y = np.zeros(len(frames.s))
+    if w.weave is not None:
+        try:
+            weave = w.weave.at_speed(speed)
+        except ValueError as exc:
+            raise InputError(f"{scene.path.name}: [weave] {exc}") from None
+        y = weave.offset(frames.s - frames.s[0])
     T_S_T1 = TorchAngles(travel=w.travel_angle, work=w.work_angle, roll=w.torch_roll).T_S_T1()
     lat = frames.rotations() @ lateral_in_seam_frame(T_S_T1)
-    y = weave.offset(frames.s - frames.s[0])
-    return SeamFrames(s=frames.s, p=frames.p + y[:, None] * lat, t=frames.t, n=frames.n), y, lat
+    lateral, vertical = w.offset
+    p = frames.p + (y + lateral)[:, None] * lat + vertical * frames.n
+    return SeamFrames(s=frames.s, p=p, t=frames.t, n=frames.n), y, lat
 
 
 def approach_poses(scene: Scene, T_R1_T1: np.ndarray, dt: float) -> np.ndarray:

@@ -51,11 +51,13 @@ class R1Branch:
 
 
 def choose_r1_branch(ctx: PassContext, arm: Arm, clearance: Clearance | None,
-                     arm2: Arm | None = None) -> R1Branch | None:
+                     arm2: Arm | None = None, q_ref: np.ndarray | None = None
+                     ) -> R1Branch | None:
     """r1's usable branch from the weld pose up to lifted that clears r2 at arc 1's start in one
     of r2's configurations there (which one r2 takes is chosen later, against r1's), then the
-    farthest from joint limits; None if no branch is usable. ``arm`` is r1, ``arm2`` r2
-    (default the same arm)."""
+    farthest from joint limits (with ``q_ref`` (6,) rad, e.g. the previous weld pass's lifted
+    pose: the nearest to it, then the farthest from limits); None if no branch is usable.
+    ``arm`` is r1, ``arm2`` r2 (default the same arm)."""
     r2_first = (arm if arm2 is None else arm2).ik(ctx.arcs[0].targets[0])
     q2_guesses = list(r2_first) if len(r2_first) else [np.zeros(6)]
     best = None
@@ -67,7 +69,9 @@ def choose_r1_branch(ctx: PassContext, arm: Arm, clearance: Clearance | None,
         if usable:
             clear = any(track_clearance(clearance, res.q, q2) >= ctx.min_clearance
                         for q2 in q2_guesses)
-            score = (clear, _margin(arm, res.q))
+            score = (clear, _margin(arm, res.q)) if q_ref is None else \
+                (clear, -round(float(np.sum(arm.weights * np.abs(res.q[-1] - q_ref))), 6),
+                 _margin(arm, res.q))
             if best is None or score > best[0]:
                 best = (score, res.q[::-1])
     return None if best is None else R1Branch(best[1], best[0][0])
