@@ -106,7 +106,7 @@ def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None
              "weld_schedule": schedule_report(scene.schedule, plan),
              **analysis.sections}
     if plan.passes is not None:  # [[passes]]: each pass's offsets, angles and checks
-        from .checks.passes import pass_report
+        from .checks.pass_report import pass_report
 
         extra["passes"] = pass_report(pd, plan, scene.limits, sim.contacts, sim.warnings)
     report = build_report(scene.name, checks, metrics, joints.table(),

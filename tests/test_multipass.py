@@ -229,6 +229,15 @@ def test_bad_passes_are_refused_naming_the_key(tmp_path, extra, match):
         _load(tmp_path, extra)
 
 
+def test_a_shift_beyond_the_weld_angle_range_is_refused(tmp_path):
+    p = tmp_path / "shift.toml"
+    p.write_text(_text('\n[[passes]]\nname = "a"\n[[passes]]\ntravel_angle_shift_deg = 30.0\n')
+                 .replace("travel_angle_deg = 0.0", "travel_angle_deg = 20.0"))
+    with pytest.raises(InputError, match=r"\[passes\] pass p2: travel_angle_shift_deg takes "
+                       r"the angle to 50 deg"):
+        scene_mod.load(p)
+
+
 def test_a_pass_segment_entry_overrides_its_pass_schedule(tmp_path):
     sc = _load(tmp_path, PASSES + '\n[[schedule.segments]]\nsegment = "fill_weld_arc1"\n'
                'voltage_v = 24.0\n')
@@ -236,3 +245,30 @@ def test_a_pass_segment_entry_overrides_its_pass_schedule(tmp_path):
     assert (s.current, s.voltage, s.speed) == (170.0, 24.0, pytest.approx(0.030))
     assert sc.schedule.for_segment("root_weld_arc1").current is None
     assert cells.get(sc.cell).name == "zhang2012"
+
+
+def test_each_pass_is_drawn_as_its_own_bead_and_named_in_the_overlay(multi):
+    from dualweld_sim.planning.passes import pass_rgba
+    from dualweld_sim.render.pass_video import pass_label_at, plan_beads
+    from dualweld_sim.view.page import _passes
+
+    _, plan = multi
+    w = plan.weld_index
+    laid = np.maximum.accumulate(np.where(w >= 0, w + 1, 0)).astype(float)
+    beads = plan_beads(plan, laid)
+    assert len(beads) == 2 and beads[0].rgba == pass_rgba(0) != beads[1].rgba == pass_rgba(1)
+    n0 = int(np.sum(plan.passes.pass_of == 0))
+    assert len(beads[0].points) == n0 and len(beads[1].points) == len(plan.seam_p) - n0
+    # laid per pass: the root's bead is complete before the fill's starts, and the two add up
+    assert np.array_equal(beads[0].count + beads[1].count, laid)
+    i_fill = plan.segments[[s.name for s in plan.segments].index("fill_weld_arc1")].i0
+    assert beads[0].count[i_fill] == n0 and beads[1].count[i_fill] <= 1
+    labels = pass_label_at(plan)
+    assert labels[0] == "   pass root (1/2)" and labels[i_fill + 1] == "   pass fill (2/2)"
+    arrays: dict = {}
+    assert [p["name"] for p in _passes(plan, arrays)] == ["root", "fill"]
+    assert np.array_equal(arrays["seam_pass"], plan.passes.pass_of)
+    # one pass: one bead in the settings' colour, no labels, nothing added to the page
+    single = replace(plan, passes=None)
+    assert plan_beads(single, laid).rgba is None and set(pass_label_at(single)) == {""}
+    assert _passes(single, {}) == []

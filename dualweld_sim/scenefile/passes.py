@@ -105,8 +105,9 @@ def read_passes(r: SceneReader, seam_schedule: WeldSchedule,
             name=name,
             lateral=_num(r, e, name, "lateral_mm", OFFSET_MM) * 1e-3,
             vertical=_num(r, e, name, "vertical_mm", OFFSET_MM) * 1e-3,
-            work_shift=np.deg2rad(_num(r, e, name, "work_angle_shift_deg", SHIFT_DEG)),
-            travel_shift=np.deg2rad(_num(r, e, name, "travel_angle_shift_deg", SHIFT_DEG)),
+            work_shift=float(np.deg2rad(_num(r, e, name, "work_angle_shift_deg", SHIFT_DEG))),
+            travel_shift=float(np.deg2rad(_num(r, e, name, "travel_angle_shift_deg",
+                                               SHIFT_DEG))),
             weave=weave, weave_given="weave" in e,
             schedule=WeldSchedule(seam=base, segments=own)))
     return tuple(out)

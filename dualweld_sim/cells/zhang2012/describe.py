@@ -33,7 +33,7 @@ def describe(sc: ZhangScene) -> dict:
                                           for m in sc.pipe.mitre_angles]}
         seam_info = {"type": "mitre_oval", "mitre": sc.seam_index,
                      "alpha_deg": float(np.rad2deg(sc.seam_alpha))}
-    return {
+    out = {
         "robots": [{"name": name, "role": role, **src.describe(), "joints": src.load().n}
                    for name, role, src in (("r1", "torch", sc.robot1),
                                            ("r2", "part", sc.robot2))],
@@ -47,3 +47,12 @@ def describe(sc: ZhangScene) -> dict:
                  "travel_yaw_deg": float(np.rad2deg(sc.weld.travel_yaw)),
                  "torch_roll_deg": float(np.rad2deg(sc.weld.torch_roll))},
     }
+    if sc.passes:  # [[passes]]: each pass's offsets, angles, weave and speed as planned
+        w = sc.weld
+        out["passes"] = [
+            {"name": p.name, "lateral_mm": p.lateral * 1e3, "vertical_mm": p.vertical * 1e3,
+             "work_angle_deg": float(np.rad2deg(w.work_angle + p.work_shift)),
+             "travel_angle_deg": float(np.rad2deg(w.travel_angle + p.travel_shift)),
+             "weave": (p.weave if p.weave_given else w.weave) is not None,
+             "speed_mm_s": (p.schedule.seam.speed or w.speed) * 1e3} for p in sc.passes]
+    return out

@@ -182,7 +182,7 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
         _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm", sources[1])
     weld = _weld(r, arcs)
     passes = read_passes(r, env.schedule, lambda table, d: _weave(r, table, d))
-    _check_pass_segments(r, env.schedule, passes, weld.arcs)
+    _check_passes(r, env.schedule, passes, weld)
     fields = dict(
         env.fields(), robot1=sources[0], robot2=sources[1], T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
         T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
@@ -443,12 +443,19 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
     )
 
 
-def _check_pass_segments(r: SceneReader, schedule, passes: tuple[PassSpec, ...],
-                         arcs: tuple[int, ...]) -> None:
-    """With ``[[passes]]``, each ``[[schedule.segments]]`` entry names a pass's weld segment
-    ``<pass>_weld_arc<k>``."""
+def _check_passes(r: SceneReader, schedule, passes: tuple[PassSpec, ...], weld: WeldSpec
+                  ) -> None:
+    """With ``[[passes]]``: each pass's shifted angles within [weld]'s range, each
+    ``[[schedule.segments]]`` entry naming a pass's weld segment ``<pass>_weld_arc<k>``."""
+    arcs = weld.arcs
     if not passes:
         return
+    for p in passes:  # the shifted angles stay within [weld]'s range
+        for key, base, shift in (("work_angle_shift_deg", weld.work_angle, p.work_shift),
+                                 ("travel_angle_shift_deg", weld.travel_angle, p.travel_shift)):
+            if abs(base + shift) > np.deg2rad(45.0) + 1e-12:
+                raise r.fail("passes", f"pass {p.name}: {key} takes the angle to "
+                             f"{np.rad2deg(base + shift):g} deg, beyond [weld]'s -45..45", key)
     known = [f"{p.name}_weld_arc{k}" for p in passes for k in arcs]
     for name in schedule.segments:
         if name not in known:
