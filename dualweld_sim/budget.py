@@ -248,8 +248,11 @@ def weld_duration(task) -> tuple[float, str, float, int]:
         else:
             length = 1.0
         arcs = max(len(w.arcs), 1)
-        return (length / w.speed + arcs * (2 * w.ramp + transitions), "[weld] speed_mm_s",
-                w.speed * 1e3, n_joints)
+        # [[passes]]: the seam once per pass, each at its own speed (else [weld]'s)
+        speeds = [p.schedule.seam.speed or w.speed for p in getattr(task, "passes", ())] \
+            or [w.speed]
+        return (sum(length / v + arcs * (2 * w.ramp + transitions) for v in speeds),
+                "[weld] speed_mm_s", min(speeds) * 1e3, n_joints)
     seam = getattr(task, "seam", None)                          # my2019_positioner
     ramp = float(getattr(task, "ramp", 0.0))
     if seam is None:

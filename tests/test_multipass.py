@@ -272,3 +272,14 @@ def test_each_pass_is_drawn_as_its_own_bead_and_named_in_the_overlay(multi):
     single = replace(plan, passes=None)
     assert plan_beads(single, laid).rgba is None and set(pass_label_at(single)) == {""}
     assert _passes(single, {}) == []
+
+
+def test_the_budget_counts_every_pass_at_its_speed(multi, tmp_path):
+    from dualweld_sim import budget
+
+    sc, _ = multi
+    plain = _load(tmp_path, "", "plain.toml")
+    d1 = budget.weld_duration(plain)[0]            # arc 1 at 40 mm/s
+    d2 = budget.weld_duration(sc)[0]               # the root at 40, the fill at 30 mm/s
+    ramps = 2 * sc.weld.ramp + 10.0
+    assert d2 == pytest.approx(d1 + (d1 - ramps) * 40.0 / 30.0 + ramps, rel=1e-12)
