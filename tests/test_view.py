@@ -391,17 +391,14 @@ def test_failed_plan_page_shows_the_motion_up_to_the_failure(failed_plan_run):
     assert not d["passed"] and d["failed_checks"] == ["reach"]
 
 
-def test_failed_plan_page_in_the_browser(failed_plan_run, tmp_path_factory):
+def test_failed_plan_page_in_the_browser(failed_plan_run, browser_page):
     """The page of a failed plan opens without errors, draws the cell, and its reach check
-    turns red at the failure's time, not before."""
-    sync_playwright = _playwright()
+    turns red at the failure's time, not before (a second page in the module's browser)."""
     res, out = failed_plan_run
     f = res.report["failure"]
-    art = _artifacts(tmp_path_factory)
     errors = []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport=VIEWPORT)
+    page = browser_page["browser"].new_page(viewport=VIEWPORT)
+    try:
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file://")
@@ -415,9 +412,10 @@ def test_failed_plan_page_in_the_browser(failed_plan_run, tmp_path_factory):
         assert [s[2] for s in page.evaluate(f"{v}.failSpans()")].count("reach") == 1
         page.evaluate(f"{v}.setTime({f['time_s']})")
         png = page.screenshot()
-        (art / "failed_plan_at_failure.png").write_bytes(png)
+        (browser_page["art"] / "failed_plan_at_failure.png").write_bytes(png)
         x, y, w, h = (int(round(c)) for c in page.evaluate(f"{v}.canvasRect()"))
         flat = _png(png)[y:y + h, x:x + w].reshape(-1, 3)
-        browser.close()
+    finally:
+        page.close()
     assert not errors, errors
     assert len(np.unique(flat // 8, axis=0)) > 100 and flat.std(axis=0).mean() > 20
