@@ -100,11 +100,21 @@ def _draw(v: Vary, base: Any, rng: np.random.Generator) -> Any:
     return _round(base + rng.normal(0.0, sig))
 
 
+def _base_value(v: Vary, data: dict) -> Any:
+    """The value a varied key is drawn about: the base scene's, or for a sigma the base scene
+    leaves out (an error key such as ``robots.T_R1_R2_error_xyz_mm``, zero by default) zero,
+    shaped as the sigma (a list of sigmas: a list of zeros)."""
+    base = scenetoml.get(data, v.key)
+    if base is None and v.mode == "sigma":
+        return [0.0] * len(v.params) if isinstance(v.params, list) else 0.0
+    return base
+
+
 def _check_base(spec: SweepSpec, data: dict) -> None:
     for v in spec.vary:
         if v.mode != "sigma":
             continue
-        base = scenetoml.get(data, v.key)
+        base = _base_value(v, data)
         nums = base if isinstance(base, list) else [base]
         if base is None or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
                                    for x in nums):
@@ -138,7 +148,7 @@ def resolve(spec: SweepSpec) -> list[Case]:
         rng = np.random.default_rng(spec.seed)
         out = []
         for i in range(spec.cases):
-            vals = {v.key: _draw(v, scenetoml.get(data, v.key), rng) for v in spec.vary}
+            vals = {v.key: _draw(v, _base_value(v, data), rng) for v in spec.vary}
             out.append(_case(i, spec, data, vals))
     else:
         raise ValueError(spec.kind)

@@ -64,7 +64,7 @@ class ZhangCell:
             extra = {"pipe": BentPipe(bend_radius=pipe.bend_radius, diameter=pipe.diameter,
                                       wall=pipe.wall, mitre_angles=tuple(pipe.mitre_angles),
                                       straight_length=pipe.straight_length)}
-        cell = ZhangCellSpec(T_R1_R2=task.T_R1_R2, T_E1_T1=task.T_E1_T1, T_E2_T2=task.T_E2_T2,
+        cell = ZhangCellSpec(T_R1_R2=task.T_R1_R2_true, T_E1_T1=task.T_E1_T1, T_E2_T2=task.T_E2_T2,
                              T_T2_u=task.T_T2_u, floor_z=task.floor_z,
                              pedestal_height=task.pedestal_height, **extra)
         spec = build_spec(cell, arms=(task.robot1.mjcf(), task.robot2.mjcf()))
@@ -97,10 +97,12 @@ class ZhangCell:
         return plan_pass(task, arm1, clearance=probe, arm2=arm2)
 
     def analyse(self, task: ZhangScene, plan: Plan, pd: PassData, say: Say) -> Analysis:
-        return Analysis(sections={"frames": {"T_R1_R2": task.T_R1_R2.tolist(),
-                                             "T_R1_R2_source": task.T_R1_R2_source,
-                                             "T_R1_T1_weld": plan.detail.T_R1_T1.tolist()}},
-                        info={"T_R1_R2": task.T_R1_R2_source})
+        frames = {"T_R1_R2": task.T_R1_R2.tolist(), "T_R1_R2_source": task.T_R1_R2_source,
+                  "T_R1_T1_weld": plan.detail.T_R1_T1.tolist()}
+        if not np.allclose(task.T_R1_R2_error, np.eye(4), rtol=0.0, atol=1e-15):
+            frames["T_R1_R2_error"] = task.T_R1_R2_error.tolist()  # planned with T_R1_R2,
+            frames["T_R1_R2_true"] = task.T_R1_R2_true.tolist()    # simulated at the real base
+        return Analysis(sections={"frames": frames}, info={"T_R1_R2": task.T_R1_R2_source})
 
     def plots(self, task: ZhangScene, plan: Plan, pd: PassData, analysis: Analysis,
               out: PlotTarget) -> None:
@@ -133,11 +135,11 @@ class ZhangCell:
 
 def _check_arms(model: mujoco.MjModel, task: ZhangScene) -> None:
     """Each arm of the model is the scene's robot: its flange site against that robot's FK
-    (R1 = world, R2 at T_R1_R2); ModelMismatch (exit 3) otherwise."""
+    (R1 = world, R2 at its real base T_R1_R2_true); ModelMismatch (exit 3) otherwise."""
     from ...sim.flange_check import check_flange
 
     for k, (robot, T_base, src, arm) in enumerate(zip(
-            ROBOTS, (np.eye(4), task.T_R1_R2), (task.robot1, task.robot2), task.arms)):
+            ROBOTS, (np.eye(4), task.T_R1_R2_true), (task.robot1, task.robot2), task.arms)):
         check_flange(model, JOINT_NAMES[6 * k:6 * k + 6], f"{robot}/flange", arm.fk, T_base,
                      arm.limits.lower, arm.limits.upper, f"{robot} ({src.label})")
 

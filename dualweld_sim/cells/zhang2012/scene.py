@@ -38,6 +38,7 @@ SEAM_TYPES = ("mitre_oval",) + GEOMETRY_SEAM_TYPES
 #: this cell's own tables and their keys (the envelope's are in scenefile.envelope)
 TABLES: dict[str, set[str]] = {
     "robots": {"model", "calibration", "tool1_mm", "tool2_mm", "T_R1_R2_xyz_mm", "T_R1_R2_rpy_deg",
+               "T_R1_R2_error_xyz_mm", "T_R1_R2_error_rpy_deg",
                "r1_home_deg", "r2_home_deg", "pedestal_height_mm", "floor_z_mm",
                "r1_model", "r2_model", "base_link", "tool_link", "package_path",
                "r1_base_link", "r1_tool_link", "r1_package_path", "r2_base_link",
@@ -60,6 +61,8 @@ _WORKPIECE_KEYS = {
     "mesh": MESH_WORKPIECE_KEYS | {"grip_diameter_mm"} | _GRIP_KEYS,
 }
 _SEAM_KEYS = {"mitre_oval": {"type", "mitre", "alpha_deg", "arcs"}, **GEOMETRY_SEAM_KEYS}
+#: the largest calibration error a scene may give (mm, deg per axis): a tolerance, not a placement
+BASE_ERROR_MM, BASE_ERROR_DEG = 50.0, 5.0
 #: the arm's default joint accelerations (deg/s^2), one arm's six joints (both arms)
 DEFAULT_ACCEL_DEG_S2 = [180.0, 180.0, 180.0, 220.0, 220.0, 400.0]
 
@@ -122,6 +125,15 @@ class ZhangScene(Envelope):
     #: table as read, and the seam built from it (pieces welded as weld.arcs = 1..pieces)
     seam_spec: SeamSpec | None = None
     seam: SceneSeam | None = None
+    #: the calibration error: the real R2 base is T_R1_R2_error @ T_R1_R2 (a pose in R1). The
+    #: planner uses T_R1_R2 (what the cell was calibrated to); the MuJoCo cell is built at the
+    #: real base, so the checks measure what the error does to the weld
+    T_R1_R2_error: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    @property
+    def T_R1_R2_true(self) -> np.ndarray:
+        """R2's base in R1 as the simulated cell has it (T_R1_R2 with the error applied)."""
+        return self.T_R1_R2_error @ self.T_R1_R2
     #: ``[[passes]]`` (scenefile/passes.py): the weld passes in order; () for one plain pass
     passes: tuple[PassSpec, ...] = ()
 
@@ -181,11 +193,15 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
     if T12 is not None:
         _check_pedestals(r, T12, floor["floor_z"], "T_R1_R2_xyz_mm", sources[1])
     weld = _weld(r, arcs)
+    T_err = pose_mm_deg(r.vector("robots", rb, "T_R1_R2_error_xyz_mm", 3, [0, 0, 0],
+                                 -BASE_ERROR_MM, BASE_ERROR_MM),
+                        r.vector("robots", rb, "T_R1_R2_error_rpy_deg", 3, [0, 0, 0],
+                                 -BASE_ERROR_DEG, BASE_ERROR_DEG))
     passes = read_passes(r, env.schedule, lambda table, d: _weave(r, table, d))
     _check_passes(r, env.schedule, passes, weld)
     fields = dict(
         env.fields(), robot1=sources[0], robot2=sources[1], T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
-        T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre,
+        T_E2_T2=T_E2_T2, T_T2_u=tf.inv(T_u_T2), pipe=pipe, seam_index=mitre, T_R1_R2_error=T_err,
         seam_alpha=float(alpha), weld=weld, passes=passes,
         **floor,
         home=home, workpiece_type=wtype, parts=parts,
