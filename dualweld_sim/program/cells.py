@@ -196,6 +196,9 @@ def _two_robot(d: dict) -> TwoRobotKinematics:
     from ..robots.source import RobotSource
 
     def arm(src: dict):
+        if "opw" in src:
+            return RobotSource.from_opw(src["opw"], src.get("where", "plan.json"),
+                                        src["name"]).load()
         if "urdf" not in src:
             return robots.get(src["name"])
         return RobotSource(urdf=Path(src["urdf"]), base_link=src.get("base_link"),
@@ -228,6 +231,8 @@ _BUILDERS: dict[str, Callable[[dict], Any]] = {
 def _source_info(src: Any) -> dict:
     """plan.json's record of a scene robot (robots.source.RobotSource): its registered name,
     or its URDF file (absolute path), links and package root."""
+    if src.is_opw:
+        return {"name": src.name, "opw": src.opw_table(), "where": src.where}
     if not src.is_file:
         return {"name": src.name}
     out = {"urdf": str(src.urdf)}

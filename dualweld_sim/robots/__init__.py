@@ -51,6 +51,16 @@ _REGISTRY["kuka_kr6_r700_sixx_opw"] = _opw_robot("kuka_kr6_r700_sixx", "kuka_kr6
 _CELLS.update({"abb_irb2400_opw": ("zhang2012",), "kuka_kr6_r700_sixx_opw": ("zhang2012",)})
 
 
+def _opw_mjcf(name: str) -> Callable[[], object]:
+    """Factory of a registered OPW robot's single-arm MuJoCo spec, generated from its
+    parameters (``OpwArm.urdf_text``: cylinder links, envelope inertia)."""
+    def make():
+        from .source import opw_urdf_file
+        from .urdf_mjcf import urdf_to_mjcf
+        return urdf_to_mjcf(opw_urdf_file(get(name), name), name=name)
+    return make
+
+
 def _fdv8():
     from .fdv8 import make_fdv8
     return make_fdv8()
@@ -85,6 +95,7 @@ _MJCF_FILES: dict[str, str] = {
 }
 #: each robot's own single-arm MuJoCo model (what a cell simulates for it)
 _MJCF: dict[str, Callable] = {name: _bundled_mjcf(rel) for name, rel in _MJCF_FILES.items()}
+_MJCF.update({n: _opw_mjcf(n) for n in ("abb_irb2400_opw", "kuka_kr6_r700_sixx_opw")})
 
 
 def model_file_of(name: str) -> str | None:

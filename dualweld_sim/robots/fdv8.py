@@ -46,7 +46,7 @@ q3 > 0 lowers the forearm, q5 > 0 bends the flange down at the home pose).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
 
@@ -177,6 +177,11 @@ class SerialModel:
     limits: JointLimits
     joint_names: tuple[str, ...]
     description: str = ""
+    #: a 6-axis arm robot (robots.arm.Arm, UrdfArm, UrdfRobot) this model is made from, with
+    #: its torch: ``chain.fk(q) == arm.fk(q) @ tool`` (see :func:`arm_model`); None for the
+    #: FD-V8, whose torch is its DH row 6
+    arm: object | None = field(default=None, compare=False)
+    tool: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         n = self.chain.n
@@ -218,6 +223,48 @@ def make_fdv8(torch_tilt: float = TORCH_TILT) -> SerialModel:
         description="OTC FD-V8 6R welding robot with a 45-deg torch (My et al., Table I, "
                     "standard DH); see dualweld_sim/robots/fdv8.py for the reading",
     )
+
+
+def standard_chain(chain: DHChain, tool: np.ndarray | None = None) -> DHChain:
+    """The same chain in the standard DH convention (signs and offsets kept), with ``tool``
+    (4, 4) appended after its flange: ``standard_chain(c, X).fk(q) == c.fk(q) @ X``.
+
+    Modified DH, T_base prod_i [Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)] T_flange,
+    regrouped: T_base Rx(alpha_0) Tx(a_0) becomes the base, [Rz(theta_i) Tz(d_i)
+    Tx(a_i) Rx(alpha_i)] standard row i (alpha_i, a_i from modified row i + 1), and the last row
+    ends with Tz(d_6) (a = alpha = 0)."""
+    tool = np.eye(4) if tool is None else np.asarray(tool, dtype=float)
+    if chain.convention is DHConvention.STANDARD:
+        return DHChain(rows=chain.rows, convention=DHConvention.STANDARD, T_base=chain.T_base,
+                       T_flange=np.asarray(chain.T_flange) @ tool)
+    r = chain.rows
+    ca, sa = np.cos(r[0].alpha), np.sin(r[0].alpha)
+    B0 = np.array([[1.0, 0.0, 0.0, r[0].a], [0.0, ca, -sa, 0.0], [0.0, sa, ca, 0.0],
+                   [0.0, 0.0, 0.0, 1.0]])
+    rows = tuple(DHRow(alpha=(r[i + 1].alpha if i + 1 < len(r) else 0.0),
+                       a=(r[i + 1].a if i + 1 < len(r) else 0.0), d=r[i].d,
+                       theta_offset=r[i].theta_offset, sign=r[i].sign) for i in range(len(r)))
+    return DHChain(rows=rows, convention=DHConvention.STANDARD,
+                   T_base=np.asarray(chain.T_base, dtype=float) @ B0,
+                   T_flange=np.asarray(chain.T_flange, dtype=float) @ tool)
+
+
+def arm_model(arm, tool: np.ndarray, name: str | None = None) -> SerialModel:
+    """A 6-axis arm (an ``Arm``: its DH ``chain``, ``limits``, ``fk``) with a torch ``tool``
+    (the torch tip frame in the arm's flange frame, z = the torch axis into the work) as the
+    positioner cell's robot: its standard-DH chain ends at the torch tip. The chain must be
+    the arm's FK (checked: 1e-9 m at 32 random in-range configurations)."""
+    chain = standard_chain(arm.chain, tool)
+    rng = np.random.default_rng(11)
+    q = rng.uniform(arm.limits.lower, arm.limits.upper, size=(32, 6))
+    err = float(np.abs(chain.fk(q) - arm.fk(q) @ tool).max())
+    if err > 1e-9:
+        raise InputError(f"robot {arm.name!r}: its DH chain misses its own FK by {err:.3g} m; "
+                         "it cannot be the positioner cell's robot")
+    return SerialModel(name=name or arm.name, chain=chain, limits=arm.limits,
+                       joint_names=ROBOT_JOINT_NAMES,
+                       description=getattr(arm, "description", "") or str(arm.name),
+                       arm=arm, tool=np.asarray(tool, dtype=float))
 
 
 def tilt_rotate_dh_rows() -> tuple[DHRowNumbers, ...]:
@@ -272,14 +319,14 @@ def _inv_T(T: np.ndarray) -> np.ndarray:
 class _ChainConsts(NamedTuple):
     """A standard-DH chain's numbers as Python floats, for the single-pose kernels."""
 
-    rows: tuple  # per row: (theta_offset, d, a, cos alpha, sin alpha, alpha != 0)
+    rows: tuple  # per row: (theta_offset, d, a, cos alpha, sin alpha, alpha != 0, sign)
     base: tuple  # T_base columns x, y, z, p (each a 3-tuple)
     flange: tuple | None  # T_flange's (R row-major 9-tuple, t 3-tuple), or None when identity
 
 
 def _chain_consts(chain: DHChain) -> _ChainConsts:
     rows = tuple((float(r.theta_offset), float(r.d), float(r.a), float(np.cos(r.alpha)),
-                  float(np.sin(r.alpha)), r.alpha != 0.0) for r in chain.rows)
+                  float(np.sin(r.alpha)), r.alpha != 0.0, float(r.sign)) for r in chain.rows)
     B = np.asarray(chain.T_base, dtype=float)
     base = tuple(tuple(B[:3, k].tolist()) for k in range(4))
     F = np.asarray(chain.T_flange, dtype=float)
@@ -291,16 +338,22 @@ def _chain_consts(chain: DHChain) -> _ChainConsts:
 def _walk(cc: _ChainConsts, qs, x, y, z, p, axes: list | None):
     """The standard-DH recurrence Rz(q + offset) Tz(d) Tx(a) Rx(alpha) on Python floats, from
     the frame with columns x, y, z, origin p (3-tuples, in any frame A); appends each joint's
-    (axis z, origin) in A to ``axes`` before its row, returns the last DH frame's columns
-    (T_flange not applied). The order of operations of ``DHChain._columns_one``."""
+    (axis, origin) in A to ``axes`` before its row (the axis in the direction of positive q:
+    z times the joint's DH sign), returns the last DH frame's columns (T_flange not applied).
+    The order of operations of ``DHChain._columns_one``."""
     x0, x1, x2 = x
     y0, y1, y2 = y
     z0, z1, z2 = z
     p0, p1, p2 = p
     cos, sin = math.cos, math.sin
-    for (off, d, a, ca, sa, has_alpha), qi in zip(cc.rows, qs):
+    for (off, d, a, ca, sa, has_alpha, sg), qi in zip(cc.rows, qs):
         if axes is not None:
-            axes.append((z0, z1, z2, p0, p1, p2))
+            if sg > 0.0:
+                axes.append((z0, z1, z2, p0, p1, p2))
+            else:
+                axes.append((-z0, -z1, -z2, p0, p1, p2))
+        if sg < 0.0:
+            qi = -qi
         th = qi + off if off else qi
         c, s = cos(th), sin(th)
         x0, x1, x2, y0, y1, y2 = (c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2,
@@ -538,6 +591,9 @@ class RedundantCell:
         base = np.broadcast_to(chain.T_base, F.shape[:-3] + (1, 4, 4))
         prev = np.concatenate([base, F[..., :-1, :, :]], axis=-3)
         z, o_r = prev[..., :, :3, 2], prev[..., :, :3, 3]  # (..., 6, 3)
+        sg = chain.signs
+        if np.any(sg < 0):  # each axis in the direction of positive q
+            z = z * sg[:, None]
         Jr = np.concatenate([np.swapaxes(np.cross(z, p[..., None, :] - o_r), -1, -2),
                              np.swapaxes(z, -1, -2)], axis=-2)  # (..., 6, 6)
         a, o = self.positioner_axes(q)  # (..., n_p, 3)
@@ -563,10 +619,12 @@ class RedundantCell:
 POSITIONERS = ("rotary_1axis", "tilt_rotate_2axis")
 
 
-def make_cell(torch_tilt: float = TORCH_TILT, positioner: str = "rotary_1axis"
-              ) -> RedundantCell:
-    """The FD-V8 + positioner cell: the paper's one-axis table, or a tilt-rotate positioner."""
+def make_cell(torch_tilt: float = TORCH_TILT, positioner: str = "rotary_1axis",
+              robot: SerialModel | None = None) -> RedundantCell:
+    """The robot + positioner cell: the FD-V8 with its torch tilt (or ``robot``, e.g. an
+    :func:`arm_model`), and the paper's one-axis table or a tilt-rotate positioner."""
     if positioner not in POSITIONERS:
         raise InputError(f"unknown positioner {positioner!r}; available: {', '.join(POSITIONERS)}")
     pos = make_positioner() if positioner == "rotary_1axis" else make_tilt_rotate_positioner()
-    return RedundantCell(robot=make_fdv8(torch_tilt), positioner=pos)
+    return RedundantCell(robot=make_fdv8(torch_tilt) if robot is None else robot,
+                         positioner=pos)

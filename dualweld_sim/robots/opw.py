@@ -40,6 +40,9 @@ from .arm import Arm, JointLimits
 #: the rotation given theta4 (exact for every theta5)
 WRIST_NEAR_SINGULAR = 1e-6
 WRIST_SINGULAR_EPS = 1e-12
+#: the generated model's forearm and flange end this far (m) beyond the wrist sphere's radius
+#: from the wrist centre (no envelope contact, and room for a 5 mm clearance, at any wrist bend)
+WRIST_GAP = 0.012
 _LENGTHS = ("a1", "a2", "b", "c1", "c2", "c3", "c4")
 
 
@@ -290,24 +293,25 @@ class OpwArm(Arm):
 
     def urdf_text(self, name: str | None = None, radius: float = 0.06) -> str:
         """The arm as a URDF document: links base_link, link_1..link_6, tool0 (the flange),
-        joints joint_1..joint_6 with this arm's axes, limits and speeds. Each link gets a
-        cylinder of ``radius`` (m) from its joint to the next one as visual and collision
-        geometry and a uniform-cylinder inertia (steel density; envelopes, not the maker's
-        data), so MuJoCo's URDF import can simulate it."""
+        joints joint_1..joint_6 with this arm's axes, limits and speeds. Envelope geometry
+        (visual and collision) and inertia, steel density, not the maker's data: links 1-3
+        are cylinders of ``radius`` (m) along their OPW lengths, axis by axis (link 1 up the
+        column c1, then the shoulder offsets a1, b; link 3 the elbow offset a2, then the
+        forearm c3), the wrist a sphere at its centre, link 6 a flange cylinder of 0.6
+        ``radius`` out to the flange (c4). So MuJoCo's URDF import can simulate it, and no
+        link reaches below the base frame or past the flange."""
         ch = self.opw.urdf_chain()
         name = name or self.name
         lines = [f'<robot name="{name}">',
                  '  <mujoco><compiler discardvisual="false" fusestatic="false"/></mujoco>',
                  '  <link name="base_link"/>']
         parent = "base_link"
-        ends = [ch.origins[i + 1][:3, 3] for i in range(5)] + [np.array([0.0, 0.0,
-                                                                           self.opw.c4])]
         for i in range(6):
             O = ch.origins[i]
             xyz, rpy = O[:3, 3], _rpy(O[:3, :3])
             lo, hi, v = (float(self.limits.lower[i]), float(self.limits.upper[i]),
                          float(self.limits.max_speed[i]))
-            lines += [f'  <link name="link_{i + 1}">', *_cylinder_link(ends[i], radius),
+            lines += [f'  <link name="link_{i + 1}">', *_link_geometry(self._pieces(i, radius)),
                       '  </link>',
                       f'  <joint name="joint_{i + 1}" type="revolute">',
                       f'    <parent link="{parent}"/><child link="link_{i + 1}"/>',
@@ -322,30 +326,80 @@ class OpwArm(Arm):
                   '</robot>', '']
         return "\n".join(lines)
 
+    def _pieces(self, i: int, radius: float) -> list[tuple]:
+        """Link i's envelope in its own frame: ("cylinder", start, end, r) and ("sphere",
+        centre, r) pieces (m)."""
+        p = self.opw
+        if i in (3, 4):  # the wrist: joint 5's origin is joint 4's (a sphere at the centre)
+            return [("sphere", np.zeros(3), radius * (0.9 if i == 3 else 1.0))]
+        gap = radius + WRIST_GAP  # links 3 and 6 keep this far off the wrist centre
+        if i == 5:
+            a = min(gap, 0.5 * float(p.c4))
+            b = max(float(p.c4), a + 0.2 * radius)
+            return [("cylinder", np.array([0.0, 0.0, a]), np.array([0.0, 0.0, b]),
+                     0.6 * radius)]
+        end = self.opw.urdf_chain().origins[i + 1][:3, 3]
+        order = {0: (2, 0, 1), 1: (2, 0, 1), 2: (0, 1, 2)}[i]
+        out, at = [], np.zeros(3)
+        if i == 0:  # the column stands clear of what the base stands on
+            at = np.array([0.0, 0.0, min(WRIST_GAP, 0.25 * float(end[2]))])
+        for ax in order:
+            if abs(end[ax]) > 1e-9:
+                nxt = at.copy()
+                nxt[ax] = end[ax]
+                out.append(("cylinder", at, nxt, radius))
+                at = nxt
+        if i == 2 and out:  # the forearm stops short of the wrist sphere (links 4, 5)
+            kind, a, b, r = out[-1]
+            d = b - a
+            L = float(np.linalg.norm(d))
+            if L > 2 * gap:
+                out[-1] = (kind, a, b - d / L * gap, r)
+        return out or [("sphere", np.zeros(3), radius)]
 
-def _cylinder_link(end: np.ndarray, radius: float) -> list[str]:
-    """URDF <inertial>, <visual>, <collision> of a cylinder from the link origin to ``end``
-    (m, in the link frame; a short stub along z when the two coincide)."""
-    end = np.asarray(end, dtype=float)
-    L = float(np.linalg.norm(end))
-    if L < 2 * radius:
-        end, L = np.array([0.0, 0.0, 2 * radius]), 2 * radius
-    z = end / L
-    # rotation taking the cylinder's z onto the segment
-    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
-    x = x / np.linalg.norm(x)
-    R = np.column_stack([x, np.cross(z, x), z])
-    rpy, mid = _rpy(R), 0.5 * end
-    m = 7850.0 * np.pi * radius ** 2 * L
-    ia = m * (3 * radius ** 2 + L ** 2) / 12.0
-    ic = 0.5 * m * radius ** 2
-    origin = f'<origin xyz="{_fmt(mid)}" rpy="{_fmt(rpy)}"/>'
-    geom = f'<geometry><cylinder radius="{radius!r}" length="{L!r}"/></geometry>'
-    return [f'    <inertial>{origin}<mass value="{m!r}"/>'
-            f'<inertia ixx="{ia!r}" ixy="0" ixz="0" iyy="{ia!r}" iyz="0" izz="{ic!r}"/>'
-            '</inertial>',
-            f'    <visual>{origin}{geom}</visual>',
-            f'    <collision>{origin}{geom}</collision>']
+
+def _link_geometry(pieces: list[tuple]) -> list[str]:
+    """URDF <inertial> (all pieces, steel, parallel-axis sum about their common centre of
+    mass) and a <visual> and a <collision> per piece (see ``OpwArm._pieces``)."""
+    rho = 7850.0
+    masses, centres, inertias, xml = [], [], [], []
+    for piece in pieces:
+        if piece[0] == "sphere":
+            _, c, r = piece
+            m = float(rho * 4.0 / 3.0 * np.pi * r ** 3)
+            masses.append(m)
+            centres.append(np.asarray(c, dtype=float))
+            inertias.append(np.eye(3) * 0.4 * m * r ** 2)
+            origin = f'<origin xyz="{_fmt(c)}" rpy="0 0 0"/>'
+            geom = f'<geometry><sphere radius="{float(r)!r}"/></geometry>'
+        else:
+            _, a, b, r = piece
+            d = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
+            L = float(np.linalg.norm(d))
+            z = d / L
+            x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
+            x = x / np.linalg.norm(x)
+            R = np.column_stack([x, np.cross(z, x), z])
+            mid = 0.5 * (np.asarray(a, dtype=float) + np.asarray(b, dtype=float))
+            m = float(rho * np.pi * r ** 2 * L)
+            ia, ic = m * (3 * r ** 2 + L ** 2) / 12.0, 0.5 * m * r ** 2
+            masses.append(m)
+            centres.append(mid)
+            inertias.append(R @ np.diag([ia, ia, ic]) @ R.T)
+            origin = f'<origin xyz="{_fmt(mid)}" rpy="{_fmt(_rpy(R))}"/>'
+            geom = f'<geometry><cylinder radius="{float(r)!r}" length="{L!r}"/></geometry>'
+        xml += [f'    <visual>{origin}{geom}</visual>', f'    <collision>{origin}{geom}</collision>']
+    M = float(sum(masses))
+    com = sum(m * c for m, c in zip(masses, centres)) / M
+    I = np.zeros((3, 3))
+    for m, c, Ic in zip(masses, centres, inertias):
+        dd = c - com
+        I += Ic + m * (dd @ dd * np.eye(3) - np.outer(dd, dd))
+    I = [[float(v) for v in row] for row in I]
+    inertial = (f'    <inertial><origin xyz="{_fmt(com)}" rpy="0 0 0"/><mass value="{M!r}"/>'
+                f'<inertia ixx="{I[0][0]!r}" ixy="{I[0][1]!r}" ixz="{I[0][2]!r}" '
+                f'iyy="{I[1][1]!r}" iyz="{I[1][2]!r}" izz="{I[2][2]!r}"/></inertial>')
+    return [inertial] + xml
 
 
 def _fmt(v) -> str:

@@ -29,6 +29,7 @@ from ...scenefile.reader import (ANGLE_DEG, POS_MM, SIZE_MM, TOOL_MM, MAX_SIZE_M
                                  check_type_keys, pose_mm_deg, show)
 from ...seams.from_scene import GEOMETRY_SEAM_TYPES, MeshPartsSpec, SceneSeam, SeamSpec
 from ...robots.source import RobotSource
+from ...scenefile.robot import LINK_KEYS, link_options, robot_source
 
 CELL = "zhang2012"
 #: [workpiece] types of this cell and the [seam] types each takes
@@ -40,7 +41,7 @@ TABLES: dict[str, set[str]] = {
                "r1_home_deg", "r2_home_deg", "pedestal_height_mm", "floor_z_mm",
                "r1_model", "r2_model", "base_link", "tool_link", "package_path",
                "r1_base_link", "r1_tool_link", "r1_package_path", "r2_base_link",
-               "r2_tool_link", "r2_package_path"},
+               "r2_tool_link", "r2_package_path", "opw", "r1_opw", "r2_opw"},
     "tools": {"torch_xyz_mm", "torch_rpy_deg", "gripper_xyz_mm", "gripper_rpy_deg"},
     "workpiece": {"type", "bend_radius_mm", "diameter_mm", "wall_mm", "mitre_angles_deg",
                   "straight_length_mm", "T2_in_u_xyz_mm", "T2_in_u_rpy_deg",
@@ -207,45 +208,25 @@ def _robot_sources(r: SceneReader, rb: dict[str, Any], registered: list[str]
     ``[r<k>_]tool_link`` and ``[r<k>_]package_path`` for a file (each robot's own key first)."""
     out = []
     for k in ("r1", "r2"):
-        key = f"{k}_model" if f"{k}_model" in rb else "model"
-        v = r.string("robots", rb, key, "zhang2012_arm")
-        opt = {}
-        for name in ("base_link", "tool_link", "package_path"):
-            kk = f"{k}_{name}" if f"{k}_{name}" in rb else name
-            if kk in rb:
-                opt[name] = (kk, r.text_line("robots", rb, kk, ""))
-        if not v.lower().endswith(".urdf"):
-            if opt:
-                kk = next(iter(opt.values()))[0]
-                raise r.fail("robots", f"{kk} applies to a robot given by its URDF file, and "
-                             f"{key} = {show(v)} is a registered robot", kk)
-            out.append(RobotSource(name=r.choice("robots", rb, key, "zhang2012_arm", registered,
-                                                 "robot model")))
-            continue
-        f = r.path.parent / v
-        if not f.is_file():  # a scene copied out of the bundled ones: the bundled robot
-            from ...resources import bundled_data_file
-            f = bundled_data_file(v) or f
-        if not f.is_file():
-            raise r.fail("robots", f"{key}: URDF file {show(v)} not found (looked for "
-                         f"{f.absolute()}; a path relative to the scene file)", key)
-        pkg = None
-        if "package_path" in opt:
-            kk, pv = opt["package_path"]
-            pkg = (r.path.parent / pv).resolve()
-            if not pkg.is_dir():
-                raise r.fail("robots", f"{kk} {show(pv)} is not a folder (looked for {pkg})", kk)
-        src = RobotSource(urdf=f.resolve(), base_link=opt.get("base_link", (0, None))[1],
-                          tool_link=opt.get("tool_link", (0, None))[1], package_path=pkg)
-        try:
-            robot = src.load()
-        except InputError as exc:
-            raise r.fail("robots", f"{key} = {show(v)}: {exc}", key) from None
-        if robot.n != 6:
-            raise r.fail("robots", f"{key} = {show(v)} has {robot.n} joints; the two-robot "
-                         "cell takes 6-axis arms", key)
-        out.append(src)
+        key = _robot_key(r, rb, k)
+        opt = link_options(r, "robots", rb, {
+            name: f"{k}_{name}" if f"{k}_{name}" in rb else name for name in LINK_KEYS})
+        out.append(robot_source(r, "robots", rb, key, "zhang2012_arm", registered, opt,
+                                opw=key.endswith("opw"), name=f"{k}_opw",
+                                cell="the two-robot cell"))
     return out[0], out[1]
+
+
+def _robot_key(r: SceneReader, rb: dict[str, Any], k: str) -> str:
+    """Which key gives robot ``k``: its own ``<k>_model`` / ``<k>_opw``, else the shared
+    ``model`` / ``opw`` (default ``model``); two at the same level are refused."""
+    for keys in ((f"{k}_model", f"{k}_opw"), ("model", "opw")):
+        given = [kk for kk in keys if kk in rb]
+        if len(given) == 2:
+            raise r.fail("robots", f"give either {keys[0]} or {keys[1]}, not both", keys[1])
+        if given:
+            return given[0]
+    return "model"
 
 
 def _base_frame(r: SceneReader, rb: dict[str, Any]
@@ -305,7 +286,8 @@ def _pedestal_min_height(source: RobotSource) -> float | None:
     from ...resources import MissingResourceError
     from .model import pedestal_top
 
-    if source.is_file:  # a URDF arm stands on its base frame (converting it here is slow)
+    if not source.is_registered:  # a URDF or OPW arm stands on its base frame (converting
+        # it here is slow)
         return 0.05
     try:
         return -pedestal_top(source.mjcf()) + 0.05
