@@ -211,7 +211,9 @@ def test_positioners_are_defined_once():
 def test_robots_registry_knows_every_robot_of_every_cell():
     assert {"zhang2012_arm", "fdv8"} <= set(robots.names())
     assert robots.get("fdv8").n == 6
-    assert set(robots.names(cell="my2019_positioner")) == {"fdv8"}
+    # the positioner cell's robot: the FD-V8, or any 6-axis arm with a torch on its flange
+    assert set(robots.names(cell="my2019_positioner")) == {"fdv8"} | set(
+        robots.names(cell="zhang2012"))
     assert "fdv8" not in robots.names(cell="zhang2012")
 
 

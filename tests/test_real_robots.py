@@ -24,7 +24,7 @@ DATA = ROOT / "tests" / "data" / "robots"
 REAL = {
     "kuka_kr16_2": ROOT / "models/kuka_kr16_support/urdf/kr16_2.urdf",
     "abb_irb2400": ROOT / "models/abb_irb2400_support/urdf/irb2400.urdf",
-    "fanuc_m10ia": DATA / "fanuc_m10ia_support/urdf/m10ia.urdf",
+    "fanuc_m10ia": ROOT / "models/fanuc_m10ia_support/urdf/m10ia.urdf",
     "ur5e": DATA / "ur_description/urdf/ur5e.urdf",
 }
 JOINTS = [f"joint{i}" for i in range(1, 7)]
@@ -227,7 +227,7 @@ def test_scene_names_each_robot_by_file_or_name(tmp_path):
     from dualweld_sim import scene
     from dualweld_sim.scene_command import describe
 
-    shutil.copytree(DATA / "fanuc_m10ia_support", tmp_path / "fanuc_m10ia_support")
+    shutil.copytree(ROOT / "models/fanuc_m10ia_support", tmp_path / "fanuc_m10ia_support")
     p = _scene_with(tmp_path, "fanuc_m10ia_support/urdf/m10ia.urdf", "zhang2012_arm_urdf")
     sc = scene.load(p)
     assert sc.robot1.urdf == (tmp_path / "fanuc_m10ia_support/urdf/m10ia.urdf").resolve()

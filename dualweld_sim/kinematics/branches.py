@@ -194,6 +194,75 @@ def _track_one(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray,
     return q, branch, ok, step
 
 
+#: above this many start configurations, :func:`track` tracks one start per class of 2 pi twins
+#: and shifts it (:func:`track_twins`); up to it every start is tracked by the rule itself (an
+#: arm with +-350 deg on two joints has up to 32 starts, with +-360 deg on five up to 256)
+TWIN_TRACKING_ABOVE = 32
+
+
+def twin_classes(starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Group start configurations (C, n) into classes of 2 pi twins (equal modulo 2 pi within
+    1e-9 rad): per start its class representative (the class's first start, index into
+    starts) and its shift from it (C, n), a multiple of 2 pi per joint."""
+    two_pi = 2.0 * np.pi
+    wrapped = np.mod(starts + np.pi, two_pi) - np.pi
+    wrapped = np.where(wrapped > np.pi - 1e-9, wrapped - two_pi, wrapped)
+    rep = np.empty(len(starts), dtype=int)
+    reps: list[int] = []
+    for c in range(len(starts)):
+        for r in reps:
+            if np.max(np.abs(wrapped[c] - wrapped[r])) <= 1e-9:
+                rep[c] = r
+                break
+        else:
+            reps.append(c)
+            rep[c] = c
+    shift = two_pi * np.rint((starts - starts[rep]) / two_pi)
+    return rep, shift
+
+
+def track_twins(solutions: np.ndarray, valid: np.ndarray, starts: np.ndarray,
+                weights: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> TrackResult:
+    """:func:`track` from many starts (C, n) that are mostly 2 pi twins of a few: each class
+    of twins (:func:`twin_classes`) is tracked once, from its first start, by the rule with the
+    joint ranges widened by 4 pi (so its path stays continuous, never wrapped at a limit), and
+    every start of the class gets that path shifted by its own multiple of 2 pi per joint.
+    Samples where the shifted path leaves the real joint range are not ok (that twin cannot
+    follow the branch there without wrapping), and the path holds the last in-range joints
+    from there on, as :func:`track` holds where no solution is found.
+
+    Where a track stays in range and away from the meeting points of two branches this is the
+    path :func:`track` gives from that start (the widened ranges change which twin of another
+    branch is nearest only beyond the real limits); the cost is that of one track per class
+    (at most 8 for a 6R arm) instead of one per start."""
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    rep, shift = twin_classes(starts)
+    wide = 4.0 * np.pi
+    reps = np.unique(rep)
+    base = {int(r): _track_one(solutions, valid, starts[r], weights, lower - wide, upper + wide)
+            for r in reps}
+    index = {int(r): i for i, r in enumerate(reps)}
+    which = np.array([index[int(r)] for r in rep])
+    bq = np.stack([base[int(r)][0] for r in reps])[which]          # (C, N, n)
+    bb = np.stack([base[int(r)][1] for r in reps])[which]
+    bok = np.stack([base[int(r)][2] for r in reps])[which]
+    bstep = np.stack([base[int(r)][3] for r in reps])[which]
+    q = bq + shift[:, None, :]
+    good = bok & np.all((q >= lower - LIMIT_TOL) & (q <= upper + LIMIT_TOL), axis=-1)
+    after = np.cumsum(~good, axis=1) > 0                              # from the first bad on
+    if after.any():
+        first = np.argmax(after, axis=1)                              # (C,)
+        rows = np.flatnonzero(after.any(axis=1))
+        for c in rows:  # hold the last in-range joints (the start if none)
+            f = int(first[c])
+            q[c, f:] = q[c, f - 1] if f > 0 else starts[c]
+        good &= ~after
+        bb = np.where(after, -1, bb)
+        bstep = np.where(after, 0.0, bstep)
+    q = np.clip(q, lower, upper)
+    return TrackResult(q=q, branch=bb, ok=good, max_step=bstep)
+
+
 def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights: np.ndarray,
           lower: np.ndarray, upper: np.ndarray) -> TrackResult:
     """Pick per sample the solution nearest (weighted) to the previous sample's joints.
@@ -208,13 +277,17 @@ def track(solutions: np.ndarray, valid: np.ndarray, q_start: np.ndarray, weights
     verified batches (see :func:`_track_one`), so the cost is a few numpy calls per branch
     change rather than per sample; the result is bit-for-bit the sample-by-sample one.
     Tracking from many starts (an arm with +-360 deg joints has up to 64 twins per branch)
-    that takes longer than PROGRESS_S logs its progress (a warning: the command line shows it).
+    that takes longer than PROGRESS_S logs its progress (a warning: the command line shows it);
+    above TWIN_TRACKING_ABOVE starts each class of 2 pi twins is tracked once
+    (:func:`track_twins`).
     """
     q_start = np.asarray(q_start, dtype=float)
     single = q_start.ndim == 1
     starts = np.atleast_2d(q_start)                    # (C, n)
     solutions = np.asarray(solutions, dtype=float)
     valid = np.asarray(valid, dtype=bool)
+    if len(starts) > TWIN_TRACKING_ABOVE and len(solutions):
+        return track_twins(solutions, valid, starts, weights, lower, upper)
     N, m, n = solutions.shape
     C = starts.shape[0]
     q = np.empty((C, N, n))

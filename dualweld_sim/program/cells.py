@@ -125,7 +125,10 @@ class PositionerKinematics:
 
     @property
     def chain(self):
-        return self.cell.robot.chain
+        """The robot's DH chain for its configuration data: an arm robot's own (ending at its
+        flange, tool0), the FD-V8's (ending at the torch tip)."""
+        arm = getattr(self.cell.robot, "arm", None)
+        return self.cell.robot.chain if arm is None else arm.chain
 
     @property
     def n_axes(self) -> int:
@@ -190,21 +193,23 @@ class PositionerKinematics:
         return q, ok
 
 
-def _two_robot(d: dict) -> TwoRobotKinematics:
-    from .. import robots
-
+def _source(src: dict):
+    """The RobotSource plan.json records (see :func:`_source_info`)."""
     from ..robots.source import RobotSource
 
+    if "opw" in src:
+        return RobotSource.from_opw(src["opw"], src.get("where", "plan.json"), src["name"])
+    if "urdf" not in src:
+        return RobotSource(name=src["name"])
+    return RobotSource(urdf=Path(src["urdf"]), base_link=src.get("base_link"),
+                       tool_link=src.get("tool_link"),
+                       package_path=Path(src["package_path"]) if src.get("package_path")
+                       else None)
+
+
+def _two_robot(d: dict) -> TwoRobotKinematics:
     def arm(src: dict):
-        if "opw" in src:
-            return RobotSource.from_opw(src["opw"], src.get("where", "plan.json"),
-                                        src["name"]).load()
-        if "urdf" not in src:
-            return robots.get(src["name"])
-        return RobotSource(urdf=Path(src["urdf"]), base_link=src.get("base_link"),
-                           tool_link=src.get("tool_link"),
-                           package_path=Path(src["package_path"]) if src.get("package_path")
-                           else None).load()
+        return _source(src).load()
 
     return TwoRobotKinematics(arm1=arm(d["robot1"]), arm2=arm(d["robot2"]),
                               T_R1_R2=_arr(d["T_R1_R2"]),
@@ -215,6 +220,11 @@ def _two_robot(d: dict) -> TwoRobotKinematics:
 def _positioner(d: dict) -> PositionerKinematics:
     from ..robots import fdv8
 
+    if "robot" in d:  # an arm robot with its torch on the flange
+        tool = _arr(d["torch_tool"])
+        robot = fdv8.arm_model(_source(d["robot"]).load(), tool, d["robot"].get("label"))
+        return PositionerKinematics(cell=fdv8.make_cell(0.0, d["positioner"], robot),
+                                    torch_tool=tool)
     cell = fdv8.make_cell(float(d["torch_tilt"]), d["positioner"])
     row = cell.robot.chain.rows[5]
     tool = tf.make(p=np.array([0.0, 0.0, row.d])) @ tf.make(R=tf.rot("x", row.alpha))
@@ -257,7 +267,11 @@ def _positioner_info(task: Any) -> dict:
         speed = float(np.hypot(h.radius * h.omega, h.feed))
     else:
         speed = float(task.seam.speed)
-    return {"kinematics": {"torch_tilt": float(task.torch_tilt), "positioner": task.positioner},
+    kin = {"torch_tilt": float(task.torch_tilt), "positioner": task.positioner}
+    if task.robot_source is not None:
+        kin.update(robot={**_source_info(task.robot_source), "label": task.robot},
+                   torch_tool=task.torch_tool.tolist())
+    return {"kinematics": kin,
             "weld_speed_m_s": speed, "ramp_s": float(task.ramp),
             "default_dialects": ["rapid", "krl"]}
 

@@ -49,6 +49,10 @@ def _opw_robot(key: str, name: str) -> Callable[[], Arm]:
 _REGISTRY["abb_irb2400_opw"] = _opw_robot("abb_irb2400_10", "abb_irb2400_opw")
 _REGISTRY["kuka_kr6_r700_sixx_opw"] = _opw_robot("kuka_kr6_r700_sixx", "kuka_kr6_r700_sixx_opw")
 _CELLS.update({"abb_irb2400_opw": ("zhang2012",), "kuka_kr6_r700_sixx_opw": ("zhang2012",)})
+# every 6-axis arm can also be the welding robot of the robot + positioner cell (with a torch on
+# its flange: robots.fdv8.arm_model)
+_CELLS.update({n: cells + ("my2019_positioner",) for n, cells in _CELLS.items()
+               if "zhang2012" in cells})
 
 
 def _opw_mjcf(name: str) -> Callable[[], object]:

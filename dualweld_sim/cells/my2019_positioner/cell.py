@@ -48,8 +48,9 @@ class PositionerCell:
     def model_files(self, task: PositionerScene) -> list[str]:
         from .model import ARM_MODEL, POSITIONER_MODEL, TILT_ROTATE_MODEL
 
-        return [ARM_MODEL, TILT_ROTATE_MODEL if task.positioner == "tilt_rotate_2axis"
-                else POSITIONER_MODEL]
+        arm = [ARM_MODEL] if task.robot_source is None else task.robot_source.bundled_files()
+        return arm + [TILT_ROTATE_MODEL if task.positioner == "tilt_rotate_2axis"
+                      else POSITIONER_MODEL]
 
     def build_model(self, task: PositionerScene) -> CellModel:
         from .planner import workpiece_parts
@@ -61,24 +62,28 @@ class PositionerCell:
         else:
             wp = TubeWorkpiece(radius=task.workpiece_radius, length=task.workpiece_length,
                                wall=task.workpiece_wall)
+        arm = None if task.robot_source is None else task.robot_source.mjcf()
         spec = build_spec(PositionerCellSpec(workpiece=wp, timestep=task.timestep,
-                                             positioner=task.positioner))
-        return CellModel(spec, spec.compile())
+                                             positioner=task.positioner),
+                          arm=arm, torch_tool=task.torch_tool)
+        model = spec.compile()
+        if task.robot_source is not None:
+            _check_arm(model, task)
+        return CellModel(spec, model)
 
     def joints(self, task: PositionerScene) -> JointSet:
-        from ...robots import fdv8
         from .model import joint_names
 
-        cell = fdv8.make_cell(task.torch_tilt, task.positioner)
+        cell = task.redundant_cell()
+        who = "FD-V8 robot" if task.robot_source is None else f"robot ({task.robot})"
         return JointSet(joint_names(task.positioner), cell.lower, cell.upper, cell.max_speed,
                         task.motion.max_accel,
-                        roles={"fdv8": "FD-V8 robot", "positioner": "positioner rotation"})
+                        roles={"fdv8": who, "positioner": "positioner rotation"})
 
     def plan(self, task: PositionerScene, model: mujoco.MjModel, say: Say) -> Plan:
         from .planner import plan_helix_pass
-        from ...robots import fdv8
 
-        cell = fdv8.make_cell(task.torch_tilt, task.positioner)
+        cell = task.redundant_cell()
         parts = task.parts.meshes if task.parts is not None else None
         p = plan_helix_pass(task, cell, parts)
         if p.failure is None:
@@ -92,9 +97,8 @@ class PositionerCell:
         import time
 
         from .planner import helix_of
-        from ...robots import fdv8
 
-        cell = fdv8.make_cell(task.torch_tilt, task.positioner)
+        cell = task.redundant_cell()
         metrics: dict = {}
         timings: dict[str, float] = {}
         _, dev_p, _, _ = seam_errors(pd.geo_plan, pd)
@@ -154,6 +158,17 @@ class PositionerCell:
         from .describe import describe
 
         return describe(task)
+
+
+def _check_arm(model: mujoco.MjModel, task: PositionerScene) -> None:
+    """The model's arm is the scene's robot: its flange site against the robot's FK (its base
+    frame is B, the world); ModelMismatch (exit 3) otherwise."""
+    from ...sim.flange_check import check_flange
+    from .model import JOINT_NAMES
+
+    arm = task.robot_source.load()
+    check_flange(model, JOINT_NAMES[:6], "fdv8/flange", arm.fk, np.eye(4), arm.limits.lower,
+                 arm.limits.upper, f"robot ({task.robot})")
 
 
 KIND = PositionerCell()

@@ -11,10 +11,9 @@ from .scene import PositionerScene
 def describe(sc: PositionerScene) -> dict:
     """Robot and positioner, frames, workpiece, seam with its length and sample count."""
     from .planner import geometry_seam, helix_of
-    from ...robots import fdv8
     from ...seams.base import resample_arclength
 
-    cell = fdv8.make_cell(sc.torch_tilt, sc.positioner)
+    cell = sc.redundant_cell()
     if sc.seam is None:
         helix = helix_of(sc)
         speed = float(np.linalg.norm(helix.velocity(0.0)))
@@ -32,11 +31,7 @@ def describe(sc: PositionerScene) -> dict:
                      "scale": sc.parts.scale, "T_W_part": pose(sc.parts.T_u_part)}
     prof = weld_profile(length, speed, sc.ramp, sc.motion.dt)
     return {
-        "robots": [
-            {"name": sc.robot, "joints": cell.robot.n, "ik": "closed-loop (converged "
-             "5-D damped Newton, redundant with the positioner)",
-             "torch_tilt_deg": float(np.rad2deg(sc.torch_tilt))},
-            {"name": sc.positioner, "joints": cell.positioner.n}],
+        "robots": [_robot(sc, cell), {"name": sc.positioner, "joints": cell.positioner.n}],
         "frames": {"T_B_P0": pose(cell.positioner.chain.T_base),
                    "T_B_W_at_home": pose(cell.fk_work(sc.home))},
         "workpiece": workpiece,
@@ -44,3 +39,17 @@ def describe(sc: PositionerScene) -> dict:
                  "weld_samples": len(prof.t), "weld_time_s": float(prof.t[-1]),
                  "sample_step_s": sc.motion.dt},
     }
+
+
+def _robot(sc: PositionerScene, cell) -> dict:
+    """The welding robot: the FD-V8 with its torch tilt, or the scene's arm (model or file,
+    links, its own IK, used for the start seeds) with its torch on the flange."""
+    clik = "closed-loop (converged 5-D damped Newton, redundant with the positioner)"
+    if sc.robot_source is None:
+        return {"name": sc.robot, "joints": cell.robot.n, "ik": clik,
+                "torch_tilt_deg": float(np.rad2deg(sc.torch_tilt))}
+    info = sc.robot_source.describe()
+    arm_ik = info.pop("ik")
+    return {"name": "robot", **info, "joints": cell.robot.n,
+            "ik": f"{clik}; start seeds from its own IK: {arm_ik}",
+            "torch_T_flange_tip": pose(sc.torch_tool)}

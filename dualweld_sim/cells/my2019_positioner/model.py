@@ -163,10 +163,16 @@ def _add_lights_cameras(spec: mujoco.MjSpec, cell: PositionerCellSpec) -> None:
     world.add_camera(name="overview", pos=eye, quat=look_at(eye, look), fovy=45.0)
 
 
-def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec:
-    """The cell as an editable ``MjSpec``."""
-    arm_mjcf, positioner_mjcf, tilt_rotate_mjcf = (
-        resources.model_file(rel) for rel in (ARM_MODEL, POSITIONER_MODEL, TILT_ROTATE_MODEL))
+def build_spec(cell: PositionerCellSpec = PositionerCellSpec(),
+               arm: mujoco.MjSpec | None = None,
+               torch_tool: np.ndarray | None = None) -> mujoco.MjSpec:
+    """The cell as an editable ``MjSpec``: the FD-V8 with its torch, or ``arm`` (a 6-axis
+    arm's single-arm spec, e.g. ``RobotSource.mjcf()``: bodies base, link1..6, site flange)
+    with a torch whose tip is at ``torch_tool`` (4, 4) in the flange frame. The arm is
+    attached with the FD-V8's prefix ``fdv8/`` (the cell's robot slot: joint, actuator and
+    geom-group names stay those of the cell)."""
+    positioner_mjcf, tilt_rotate_mjcf = (
+        resources.model_file(rel) for rel in (POSITIONER_MODEL, TILT_ROTATE_MODEL))
     spec = mujoco.MjSpec()
     spec.modelname = "my2019_positioner_cell"
     spec.compiler.degree = False
@@ -175,8 +181,17 @@ def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec
     spec.option.gravity = [0.0, 0.0, -9.81]
     add_floor_and_sky(spec, 0.0)
 
-    spec.attach(mujoco.MjSpec.from_file(str(arm_mjcf)), prefix="fdv8/",
-                frame=spec.worldbody.add_frame())
+    if arm is None:
+        arm = mujoco.MjSpec.from_file(str(resources.model_file(ARM_MODEL)))
+        built_in_torch = True
+    else:
+        if torch_tool is None:
+            raise InputError("an arm robot in the positioner cell needs its torch tool")
+        built_in_torch = False
+    spec.attach(arm, prefix="fdv8/", frame=spec.worldbody.add_frame())
+    if not built_in_torch:
+        spec.delete(spec.key("fdv8/home"))
+        _add_flange_torch(spec, "fdv8/", torch_tool)
     if cell.positioner == "tilt_rotate_2axis":
         T0, path = fdv8.tilt_rotate_base_pose(), tilt_rotate_mjcf
     elif cell.positioner == "rotary_1axis":
@@ -187,8 +202,9 @@ def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec
     spec.attach(mujoco.MjSpec.from_file(str(path)), prefix="positioner/",
                 frame=spec.worldbody.add_frame(pos=T0[:3, 3], quat=quat(T0[:3, :3])))
     # the cell contract's names (shared with the bent-pipe cell)
-    _rename(spec, "body", "fdv8/torch", "torch")
-    _rename(spec, "site", "fdv8/torch_tip", "torch_tip")
+    if built_in_torch:
+        _rename(spec, "body", "fdv8/torch", "torch")
+        _rename(spec, "site", "fdv8/torch_tip", "torch_tip")
     _rename(spec, "site", "positioner/work_frame", "work_frame")
     if isinstance(cell.workpiece, MeshParts):
         _add_mesh_parts(spec, cell.workpiece)
@@ -201,8 +217,53 @@ def build_spec(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjSpec
     set_clearance_gap(spec, CLEARANCE_MARGIN)
     add_penetration_sensor(spec)
     n = len(joint_names(cell.positioner))
+    if not built_in_torch:  # a converted arm's servos, sized with the torch it carries
+        from ...robots.urdf_mjcf import retune_servos
+
+        retune_servos(spec, "fdv8/", np.zeros(n))
     spec.add_key(name="home", qpos=np.zeros(n), ctrl=np.zeros(n))
     return spec
+
+
+#: the torch on an arm robot's flange (assumed, as the two-robot cell's): mount, body, nozzle
+TORCH_MASS_KG = 3.0
+#: the collision nozzle ends this far (m) before the wire tip (the arc's stick-out)
+TORCH_STICKOUT = 0.015
+
+
+def _add_flange_torch(spec: mujoco.MjSpec, prefix: str, T: np.ndarray) -> None:
+    """A MIG torch on the arm's flange: body ``torch`` (geoms ``torch/...``) and site
+    ``torch_tip`` at ``T`` (the tip in the flange frame, z = the torch axis into the work)."""
+    flange = spec.site(f"{prefix}flange")
+    parent = flange.parent
+    body = parent.add_body(name="torch", pos=flange.pos, quat=flange.quat)
+    body.gravcomp = 1.0
+    tip, axis = np.asarray(T[:3, 3], dtype=float), np.asarray(T[:3, 2], dtype=float)
+    nozzle_back = tip - axis * (TORCH_STICKOUT + 0.07)
+    bend = nozzle_back - axis * 0.06
+    mount_top = np.array([0.0, 0.0, 0.045])
+    spec.add_material(name="torch/black", rgba=[0.08, 0.08, 0.09, 1])
+    spec.add_material(name="torch/brass", rgba=[0.75, 0.65, 0.35, 1])
+    pieces = (("torch/mount", mujoco.mjtGeom.mjGEOM_CYLINDER, [0, 0, 0, *mount_top], 0.035,
+               0.35, "torch/black"),
+              ("torch/body", mujoco.mjtGeom.mjGEOM_CAPSULE, [*mount_top, *bend], 0.022, 0.4,
+               "torch/black"),
+              ("torch/neck", mujoco.mjtGeom.mjGEOM_CAPSULE, [*bend, *nozzle_back], 0.015, 0.15,
+               "torch/black"),
+              ("torch/nozzle", mujoco.mjtGeom.mjGEOM_CYLINDER,
+               [*nozzle_back, *(tip - axis * TORCH_STICKOUT)], 0.011, 0.1, "torch/brass"))
+    for name, kind, fromto, r, share, mat in pieces:
+        col = body.add_geom(name=name, type=kind, fromto=fromto, size=[r, 0, 0], contype=1,
+                            conaffinity=1, group=3)
+        col.mass = TORCH_MASS_KG * share
+        vis = body.add_geom(name=f"{name}_visual", type=kind, fromto=fromto, size=[r, 0, 0],
+                            contype=0, conaffinity=0, group=2, material=mat)
+        vis.density = 0.0
+    body.add_site(name="torch_tip", pos=tip, quat=quat(T[:3, :3]), size=[0.004, 0, 0],
+                  rgba=[1, 0.3, 0, 1])
+    for b in {parent.name, f"{prefix}link6", f"{prefix}link5"}:
+        if spec.body(b) is not None:
+            spec.add_exclude(bodyname1=b, bodyname2="torch")
 
 
 def build_model(cell: PositionerCellSpec = PositionerCellSpec()) -> mujoco.MjModel:

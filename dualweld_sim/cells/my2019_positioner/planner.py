@@ -159,6 +159,45 @@ def downhand_positioner_angles(cell: RedundantCell, p_w: np.ndarray, n_w: np.nda
     return sorted(sols, key=reach)
 
 
+#: torch rolls about its axis (rad) tried for the start seeds of an arm robot
+SEED_ROLLS = np.deg2rad(np.arange(0.0, 360.0, 45.0))
+#: at most this many start seeds (the farthest from the joint limits first)
+MAX_ARM_SEEDS = 8
+
+
+def arm_start_seeds(cell: RedundantCell, p_w: np.ndarray, F_w: np.ndarray,
+                    positioner: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Start seeds (n,) for an arm robot (``cell.robot.arm``, torch ``cell.robot.tool``): its
+    closed-form (or DLS) IK of the torch on the seam start (tip p_w, frame F_w: columns u1,
+    u2, axis, in W) for each positioner angle of ``positioner`` and each torch roll of
+    SEED_ROLLS, in range, distinct, the farthest from the joint limits first."""
+    arm, tool = cell.robot.arm, cell.robot.tool
+    nr = cell.robot.n
+    lo, hi = cell.robot.lower, cell.robot.upper
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    inv_tool = np.linalg.inv(tool)
+    found: list[np.ndarray] = []
+    for x in positioner:
+        T_B_W = cell.fk_work(np.concatenate([np.zeros(nr), x]))
+        for roll in SEED_ROLLS:
+            c, s = np.cos(roll), np.sin(roll)
+            T = np.eye(4)
+            T[:3, :3] = F_w @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            T[:3, 3] = p_w
+            for q in arm.ik(T_B_W @ T @ inv_tool):
+                q = np.asarray(q, dtype=float)
+                if np.all((q >= lo) & (q <= hi)):
+                    found.append(np.concatenate([q, x]))
+    found.sort(key=lambda q: float(np.sum(((q[:nr] - mid) / half) ** 2)))
+    out: list[np.ndarray] = []
+    for q in found:
+        if all(np.abs(q - o).max() > 0.2 for o in out):
+            out.append(q)
+        if len(out) == MAX_ARM_SEEDS:
+            break
+    return tuple(out)
+
+
 def _check_schedule(scene: PositionerScene) -> None:
     """This pass has one weld segment, "weld", at the seam's own speed."""
     for name, sch in scene.schedule.segments.items():
@@ -195,10 +234,18 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     start_tg = TaskTargets(*(x[:1] for x in weld_tg))
     end_tg = TaskTargets(*(x[-1:] for x in weld_tg))
     seeds = START_SEEDS
+    pos_seeds = [np.zeros(cell.positioner.n)]
     if cell.positioner.n > 1:  # seed the positioner with its downhand angles
-        seeds = tuple(np.concatenate([s[:cell.robot.n], x]) for x in
-                      downhand_positioner_angles(cell, start_tg.p[0], start_tg.n[0])[:2]
+        pos_seeds = downhand_positioner_angles(cell, start_tg.p[0], start_tg.n[0])[:2]
+        seeds = tuple(np.concatenate([s[:cell.robot.n], x]) for x in pos_seeds
                       for s in START_SEEDS)
+    if cell.robot.arm is not None:  # an arm robot: seeds from its own closed-form IK
+        seeds = arm_start_seeds(cell, start_tg.p[0], start_tg.F[0], pos_seeds)
+        if not seeds:
+            return failed("weld", "no configuration on the seam start: the robot "
+                          f"({cell.robot.name}) reaches the seam start "
+                          f"{np.round(start_tg.p[0] * 1e3, 1).tolist()} mm (W) with no torch "
+                          "roll (its IK has no in-range solution there)")
     try:
         q_start = solve_start_at(cell, TaskTargets(start_tg.p[0], start_tg.F[0],
                                                    start_tg.n[0]), opts=opts, seeds=seeds)

@@ -15,7 +15,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ... import robots
-from ...robots.fdv8 import POSITIONERS
+from ...robots.fdv8 import POSITIONERS, RedundantCell, arm_model, make_cell
+from ...robots.source import RobotSource
+from ...scenefile.reader import ANGLE_DEG, TOOL_MM, pose_mm_deg
+from ...scenefile.robot import LINK_KEYS, link_options, robot_source
 from ...scenefile.envelope import Envelope
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
                                    check_saddle_on_parts, read_geometry_seam, read_mesh_parts,
@@ -30,7 +33,9 @@ SEAM_TYPES = ("helix", "saddle", "mesh_intersection")
 _HELIX_KEYS = {"type", "radius_mm", "omega_deg_s", "feed_mm_s", "x0_mm", "duration_s"}
 _TUBE_KEYS = {"type", "radius_mm", "length_mm", "wall_mm"}
 TABLES: dict[str, set[str]] = {
-    "robots": {"robot", "positioner", "torch_tilt_deg", "robot_home_deg", "positioner_home_deg"},
+    "robots": {"robot", "positioner", "torch_tilt_deg", "robot_home_deg", "positioner_home_deg",
+               "robot_opw", "base_link", "tool_link", "package_path", "torch_xyz_mm",
+               "torch_rpy_deg"},
     "workpiece": _TUBE_KEYS | MESH_WORKPIECE_KEYS,
     "seam": _HELIX_KEYS.union(*GEOMETRY_SEAM_KEYS.values()),
     "weld": {"work_angle_deg", "travel_angle_deg", "ramp_s", "lift_mm", "speed_mm_s"},
@@ -93,7 +98,7 @@ class PositionerScene(Envelope):
 
     cell: ClassVar[str] = CELL
 
-    robot: str
+    robot: str                         # the robot's label (registered name, URDF file name)
     positioner: str
     torch_tilt: float
     home: np.ndarray                   # (n,) rad, [J1..J6, P...]
@@ -116,11 +121,23 @@ class PositionerScene(Envelope):
     seam: GeometrySeamSpec | None = None   # None: the helix of ``helix``
     #: the [seam] table of a geometry seam as read (start_near_mm is resolved into seam.start)
     seam_read: GeometrySeamRead | None = None
+    #: a 6-axis arm as the welding robot (a registered arm, a URDF file or an OPW table; its
+    #: base frame is B) with its torch tip in its flange frame; None: the FD-V8 of the paper
+    robot_source: RobotSource | None = None
+    torch_tool: np.ndarray | None = None
 
     @property
     def dt(self) -> float:
         """The plan's sample step (s): ``[motion] dt_s``."""
         return self.motion.dt
+
+    def redundant_cell(self) -> RedundantCell:
+        """The robot + positioner chain this scene plans: the FD-V8 with its torch tilt, or
+        the scene's arm with its torch (``fdv8.arm_model``)."""
+        robot = None
+        if self.robot_source is not None:
+            robot = arm_model(self.robot_source.load(), self.torch_tool, self.robot)
+        return make_cell(self.torch_tilt, self.positioner, robot)
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +152,7 @@ class PositionerRead:
 def read(r: SceneReader, env: Envelope) -> PositionerRead:
     """Validate the cell's tables (InputError naming file, line, table and key)."""
     rb = r.table("robots", required=False)
-    robot = r.choice("robots", rb, "robot", "fdv8", robots.names(cell=CELL), "robot")
+    robot, source, tool = _robot(r, rb)
     positioner = r.choice("robots", rb, "positioner", "rotary_1axis", POSITIONERS, "positioner")
     tilt = float(np.deg2rad(r.number("robots", rb, "torch_tilt_deg", -45.0, lo=-90.0, hi=90.0)))
     wp = r.table("workpiece", required=False)
@@ -150,7 +167,8 @@ def read(r: SceneReader, env: Envelope) -> PositionerRead:
                      "type")
     check_type_keys(r, "seam", se, stype, _SEAM_KEYS)
     common = dict(env.fields(), robot=robot, positioner=positioner, torch_tilt=tilt,
-                  home=_home(r, rb, positioner), **_clik(r))
+                  home=_home(r, rb, positioner), **_clik(r), robot_source=source,
+                  torch_tool=tool)
     wd = r.table("weld", required=False)
     if wtype == "tube":
         return PositionerRead(r, _tube_scene(r, wp, se, wd, common))
@@ -191,6 +209,47 @@ def resolve(rd: PositionerRead) -> PositionerScene:
 
 
 # ----------------------------------------------------------------------------- steps
+#: the torch of an arm robot (torch_xyz_mm, torch_rpy_deg): the tip in the flange frame
+DEFAULT_TORCH_XYZ_MM = [0.0, 0.0, 303.0]
+DEFAULT_TORCH_RPY_DEG = [0.0, -45.0, 0.0]
+_FDV8_ONLY = ("torch_tilt_deg",)
+_ARM_ONLY = ("torch_xyz_mm", "torch_rpy_deg")
+
+
+def _robot(r: SceneReader, rb: dict[str, Any]
+           ) -> tuple[str, RobotSource | None, np.ndarray | None]:
+    """``[robots] robot`` (default fdv8: the FD-V8 with its torch, ``torch_tilt_deg``) or a
+    6-axis arm: a registered arm, a ``.urdf`` file (``base_link``, ``tool_link``,
+    ``package_path``) or ``robot_opw`` (an OPW table), with its torch ``torch_xyz_mm`` /
+    ``torch_rpy_deg`` on the flange. Returns (label, source or None, torch tool or None)."""
+    if "robot" in rb and "robot_opw" in rb:
+        raise r.fail("robots", "give either robot or robot_opw, not both", "robot_opw")
+    opt = link_options(r, "robots", rb, {k: k for k in LINK_KEYS})
+    arms = sorted(set(robots.names(cell=CELL)) - {"fdv8"})
+    name = None
+    if "robot_opw" not in rb:
+        name = r.string("robots", rb, "robot", "fdv8")
+        if not name.lower().endswith(".urdf"):  # a registered robot: the name first
+            name = r.choice("robots", rb, "robot", "fdv8", ["fdv8"] + arms, "robot")
+    if name == "fdv8":
+        for kk in (*opt, *_ARM_ONLY):
+            if kk in rb:
+                raise r.fail("robots", f"{kk} applies to an arm robot; the FD-V8 carries its "
+                             "own torch (torch_tilt_deg)", kk)
+        return "fdv8", None, None
+    for kk in _FDV8_ONLY:
+        if kk in rb:
+            raise r.fail("robots", f"{kk} is the FD-V8's torch; an arm robot's torch is "
+                         "torch_xyz_mm / torch_rpy_deg on its flange", kk)
+    key = "robot_opw" if "robot_opw" in rb else "robot"
+    src = robot_source(r, "robots", rb, key, "fdv8", ["fdv8"] + arms, opt,
+                       opw=key == "robot_opw", name="robot_opw", cell=f"cell {CELL!r}")
+    tool = pose_mm_deg(r.vector("robots", rb, "torch_xyz_mm", 3, DEFAULT_TORCH_XYZ_MM, *TOOL_MM),
+                       r.vector("robots", rb, "torch_rpy_deg", 3, DEFAULT_TORCH_RPY_DEG,
+                                *ANGLE_DEG))
+    return src.label, src, tool
+
+
 def _refuse_unsupported(r: SceneReader, wp: dict[str, Any], se: dict[str, Any]) -> None:
     for table, d in (("workpiece", wp), ("seam", se)):
         for key, why in _UNSUPPORTED.items():

@@ -44,6 +44,14 @@ def track_clearance(clearance: Clearance | None, q1: np.ndarray, q2: np.ndarray)
     return clearance(rows[::CLEARANCE_STRIDE] if K > CLEARANCE_STRIDE else rows)
 
 
+def _move_in_space(qa: np.ndarray, qb: np.ndarray) -> bytes:
+    """Key of the joint move qa -> qb (12,) rad up to whole turns of its start: qa wrapped
+    into [-pi, pi) and the move qb - qa, both to 1e-9 rad (twin moves, same key)."""
+    qa, qb = np.asarray(qa, float), np.asarray(qb, float)
+    wrapped = qa - 2.0 * np.pi * np.floor((qa + np.pi) / (2.0 * np.pi))
+    return np.concatenate([np.round(wrapped, 9), np.round(qb - qa, 9)]).tobytes()
+
+
 def move_key(kind: str, q2a: np.ndarray, q2b: np.ndarray) -> tuple:
     """Hashable key of r2's joint-space move q2a -> q2b (6,) rad of the given kind."""
     return kind, np.asarray(q2a, float).tobytes(), np.asarray(q2b, float).tobytes()
@@ -63,10 +71,19 @@ class MoveProbe:
         self.plain_ok: dict[tuple, bool] = {}
         self.retreats: dict[tuple, np.ndarray] = {}
         self._retreat_poses: list[np.ndarray] | None = None
+        self._paths: dict[bytes, bool] = {}
 
     def path_ok(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """Whether the joint move qa -> qb (12,) rad (``joint_path``) keeps the limit at every
-        sample."""
+        sample. Answered once per move in space: the same move between 2 pi twins of its ends
+        (every sample a twin: the same clearance) reuses the answer."""
+        key = _move_in_space(qa, qb)
+        if key in self._paths:
+            return self._paths[key]
+        self._paths[key] = ok = self._probe_path(qa, qb)
+        return ok
+
+    def _probe_path(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         path = joint_path(qa, qb, self.ctx)
         if path is None:
             return True

@@ -41,6 +41,42 @@ def _track_score(arm: Arm, res, dt: float) -> tuple[bool, float]:
     return ratio <= BRANCH_JUMP_FACTOR, ratio
 
 
+def _same_geometry(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether joint paths a and b (K, n) rad differ by whole turns only, sample for sample
+    (2 pi twins: every link in the same place, so the same clearance)."""
+    if a.shape != b.shape:
+        return False
+    d = a - b
+    return bool(np.abs(d - 2.0 * np.pi * np.rint(d / (2.0 * np.pi))).max() < 1e-9)
+
+
+class _TwinClearance:
+    """Clearance of joint paths, computed once per class of 2 pi twins: a path that is another
+    one's twin (:func:`_same_geometry`) reuses its answer (an arm with +-360 deg joints has
+    up to 64 twins of every track)."""
+
+    def __init__(self, measure: Callable[[np.ndarray], float]):
+        self.measure = measure
+        self.known: list[tuple[np.ndarray, float]] = []
+
+    def __call__(self, q: np.ndarray) -> float:
+        for ref, value in self.known:
+            if _same_geometry(ref, q):
+                return value
+        value = float(self.measure(q))
+        self.known.append((q, value))
+        return value
+
+
+def _distinct_modulo_turns(q: np.ndarray) -> list[np.ndarray]:
+    """The rows of q (k, n) that are not 2 pi twins of an earlier row (same geometry)."""
+    out: list[np.ndarray] = []
+    for row in q:
+        if not any(_same_geometry(row[None], o[None]) for o in out):
+            out.append(row)
+    return out
+
+
 @dataclass(frozen=True)
 class R1Branch:
     """r1's chosen approach: joints (n_app, 6) rad from lifted to the weld pose, and whether
@@ -57,16 +93,18 @@ def choose_r1_branch(ctx: PassContext, arm: Arm, clearance: Clearance | None,
     farthest from joint limits; None if no branch is usable. ``arm`` is r1, ``arm2`` r2
     (default the same arm)."""
     r2_first = (arm if arm2 is None else arm2).ik(ctx.arcs[0].targets[0])
-    q2_guesses = list(r2_first) if len(r2_first) else [np.zeros(6)]
+    # r2's twins stand where r2 stands: one guess per configuration in space
+    q2_guesses = _distinct_modulo_turns(r2_first) if len(r2_first) else [np.zeros(6)]
     best = None
     starts = arm.ik(ctx.T_weld1)
     many = arm.track(ctx.T_app[::-1], starts) if len(starts) else None  # weld pose -> lifted
+    clear_of = _TwinClearance(lambda q: any(
+        track_clearance(clearance, q, q2) >= ctx.min_clearance for q2 in q2_guesses))
     for c in range(len(starts)):
         res = many.row(c)
         usable, _ = _track_score(arm, res, ctx.dt)
         if usable:
-            clear = any(track_clearance(clearance, res.q, q2) >= ctx.min_clearance
-                        for q2 in q2_guesses)
+            clear = bool(clear_of(res.q)) if clearance is not None else True
             score = (clear, _margin(arm, res.q))
             if best is None or score > best[0]:
                 best = (score, res.q[::-1])
@@ -94,11 +132,12 @@ def r2_track_options(ctx: PassContext, arm: Arm, clearance: Clearance | None,
         opts = []
         starts = arm.ik(arc.targets[0])
         many = arm.track(arc.targets, starts) if len(starts) else None
+        gap = _TwinClearance(lambda q: track_clearance(clearance, q1_weld, q))
         for c in range(len(starts)):
             res = many.row(c)
             usable, ratio = _track_score(arm, res, ctx.dt)
             if usable:
-                blocked = track_clearance(clearance, q1_weld, res.q) < ctx.min_clearance
+                blocked = clearance is not None and gap(res.q) < ctx.min_clearance
                 opts.append(TrackOption(res.q, bool(blocked), ratio, _margin(arm, res.q)))
         if not opts:
             break
@@ -163,10 +202,19 @@ class _TrackSearch:
         self.cls = ratio_classes([o.ratio for o in options[0]])
         self.n_arcs = len(options)
         self.plain: dict[tuple, bool] = {}
+        self._starts: dict[int, np.ndarray] = {}
 
     def units(self, a: np.ndarray, b: np.ndarray) -> int:
         """Weighted joint motion a -> b (6,) rad in LENGTH_QUANTUM steps."""
         return round(float(np.sum(self.weights * np.abs(b - a))) / LENGTH_QUANTUM)
+
+    def units_to(self, a: np.ndarray, k: int) -> list[int]:
+        """:meth:`units` from a (6,) to the start of every option of arc k, in one numpy call
+        (the same sums, row by row)."""
+        if k not in self._starts:
+            self._starts[k] = np.array([o.q[0] for o in self.options[k]])
+        d = np.sum(self.weights * np.abs(self._starts[k] - a), axis=-1)
+        return [round(float(v) / LENGTH_QUANTUM) for v in d]
 
     def move_ends(self, edge: tuple) -> tuple[str, np.ndarray, np.ndarray]:
         """(kind, r2 joints from, r2 joints to) of a move edge: ("start", c1), ("between", k,
@@ -198,8 +246,7 @@ class _TrackSearch:
         k = len(path) - 1
         last = self.options[k][path[-1]].q[-1]
         if k + 1 < self.n_arcs:
-            for o1, opt in enumerate(self.options[k + 1]):
-                d = self.units(last, opt.q[0])
+            for o1, (opt, d) in enumerate(zip(self.options[k + 1], self.units_to(last, k + 1))):
                 nxt = (cost[0] + int(opt.blocked), cost[1], cost[2] + d, cost[3])
                 frontier.push(nxt, path + (o1,), ("between", k, path[-1], o1) if d else None)
         else:
