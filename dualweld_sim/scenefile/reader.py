@@ -74,6 +74,26 @@ def _as_float(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
+#: the list of a table's valid keys in an unknown-key message is cut after this many characters
+#: (the message stays one short line; the tables' keys are documented in docs/)
+KEY_LIST_CHARS = 280
+
+
+def _key_list(valid: set[str]) -> str:
+    """The valid keys, sorted, comma-separated; a long list cut after KEY_LIST_CHARS with the
+    number left out."""
+    names = sorted(valid)
+    text = ", ".join(names)
+    if len(text) <= KEY_LIST_CHARS:
+        return text
+    shown: list[str] = []
+    for n in names:
+        if len(", ".join(shown + [n])) > KEY_LIST_CHARS - 20:
+            break
+        shown.append(n)
+    return ", ".join(shown) + f", ... ({len(names) - len(shown)} more)"
+
+
 def _range_text(lo: float | None, hi: float | None) -> str:
     if lo is not None and hi is not None:
         return f"outside [{lo:g}, {hi:g}]"
@@ -135,7 +155,7 @@ class SceneReader:
                     hint = f"; it belongs in [{home[0]}]"
                 where = table or "top level"
                 raise self.fail(where, f"unknown key {show(key)}{hint} "
-                                f"(valid: {', '.join(sorted(valid))})", key)
+                                f"(valid: {_key_list(valid)})", key)
 
     def table(self, name: str, required: bool = True, valid: set[str] | None = None
               ) -> dict[str, Any]:
