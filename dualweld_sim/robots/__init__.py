@@ -49,6 +49,20 @@ def _opw_robot(key: str, name: str) -> Callable[[], Arm]:
 _REGISTRY["abb_irb2400_opw"] = _opw_robot("abb_irb2400_10", "abb_irb2400_opw")
 _REGISTRY["kuka_kr6_r700_sixx_opw"] = _opw_robot("kuka_kr6_r700_sixx", "kuka_kr6_r700_sixx_opw")
 _CELLS.update({"abb_irb2400_opw": ("zhang2012",), "kuka_kr6_r700_sixx_opw": ("zhang2012",)})
+# every 6-axis arm can also be the welding robot of the robot + positioner cell (with a torch on
+# its flange: robots.fdv8.arm_model)
+_CELLS.update({n: cells + ("my2019_positioner",) for n, cells in _CELLS.items()
+               if "zhang2012" in cells})
+
+
+def _opw_mjcf(name: str) -> Callable[[], object]:
+    """Factory of a registered OPW robot's single-arm MuJoCo spec, generated from its
+    parameters (``OpwArm.urdf_text``: cylinder links, envelope inertia)."""
+    def make():
+        from .source import opw_urdf_file
+        from .urdf_mjcf import urdf_to_mjcf
+        return urdf_to_mjcf(opw_urdf_file(get(name), name), name=name)
+    return make
 
 
 def _fdv8():
@@ -85,6 +99,7 @@ _MJCF_FILES: dict[str, str] = {
 }
 #: each robot's own single-arm MuJoCo model (what a cell simulates for it)
 _MJCF: dict[str, Callable] = {name: _bundled_mjcf(rel) for name, rel in _MJCF_FILES.items()}
+_MJCF.update({n: _opw_mjcf(n) for n in ("abb_irb2400_opw", "kuka_kr6_r700_sixx_opw")})
 
 
 def model_file_of(name: str) -> str | None:
