@@ -62,7 +62,10 @@ def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, g
     return PassData(t=plan.t, q_plan=plan.q, q_sim=q_sim, geo_plan=geo_plan, geo_sim=geo_sim,
                     weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
                     seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
-                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel)
+                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel,
+                    seam_T_S_T1=plan.seam_T_S_T1, seam_table_angles=plan.seam_table_angles,
+                    seam_weave=plan.seam_weave, seam_lateral=plan.seam_lateral,
+                    seam_s=plan.seam_s, weave=plan.weave, names=tuple(joints.names))
 
 
 def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None = None,

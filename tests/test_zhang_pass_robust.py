@@ -62,7 +62,11 @@ def test_seam2_return_moves_keep_the_clearance_at_every_sample(seam2):
     # the unwinding, jerk-limited at 100 deg/s, 400 deg/s^2, 8000 deg/s^3: 3.6 + 0.25 + 0.05 =
     # 3.9 s; the quintic's 1.875 * 3.6 = 6.75 s made the pass 60.74 s
     assert s.t1 - s.t0 == pytest.approx(3.90, abs=0.005)
-    assert plan.t[-1] == pytest.approx(57.89, abs=0.005)
+    # the torch's approaches and retracts, 80 mm at 50 mm/s, jerk-limited along their path:
+    # 1.6 s + the ramps = 1.67 s each (the quintic's 1.875 * 1.6 = 3.0 s made the pass 57.89 s)
+    for name in ("approach_arc1", "retract_arc1", "approach_arc2", "retract_arc2"):
+        assert _seg(plan, name).t1 - _seg(plan, name).t0 == pytest.approx(1.67, abs=0.005)
+    assert plan.t[-1] == pytest.approx(57.89 - 4 * (3.0 - 1.67), abs=0.005)
     assert not [n for n in plan.notes if "joint-space" in n]
     # r1's branch clears r2 at arc 1's start in one of r2's configurations there: no note
     # (it used to be probed against r2's first IK solution only and always noted a miss)
@@ -250,7 +254,12 @@ def test_a_nudged_seam3_placement_returns_home_with_r1_turned_away():
     # r2's theta4 turn jerk-limited: 360/55 + 0.25 + 0.05 = 6.85 s (quintic 12.27 s), r1's
     # turns 0.97 s each (1.25 s): 68.77 s with quintics
     assert s.t1 - s.t0 == pytest.approx(6.85, abs=0.005)
-    assert plan.t[-1] == pytest.approx(62.78, abs=0.005)
+    # the torch's approaches and retracts jerk-limited along their path, 80 mm at 50 mm/s:
+    # 1.6 s + the ramps each (the quintic's 3.0 s each made the pass 62.78 s)
+    lifts = [_seg(plan, f"{m}_arc{k}") for m in ("approach", "retract") for k in (1, 2)]
+    assert all(1.6 < g.t1 - g.t0 < 1.7 for g in lifts)
+    assert plan.t[-1] == pytest.approx(62.78 - sum(3.0 - (g.t1 - g.t0) for g in lifts),
+                                       abs=0.005)
     v = np.abs(np.diff(plan.q, axis=0)) / dt / np.tile(arm.limits.max_speed, 2)
     a = np.abs(np.diff(plan.q, 2, axis=0)) / dt ** 2 / np.tile(sc.motion.max_accel, 2)
     # 6.845 s stretched to 6.85 s on the grid: the turn peaks 0.07 % below half speed

@@ -30,6 +30,15 @@ class PassData:
     upper: np.ndarray
     vmax: np.ndarray
     amax: np.ndarray
+    #: the weld process along the seam, as the Plan's fields of the same names (None: none)
+    seam_T_S_T1: np.ndarray | None = None
+    seam_table_angles: np.ndarray | None = None
+    seam_weave: np.ndarray | None = None
+    seam_lateral: np.ndarray | None = None
+    seam_s: np.ndarray | None = None
+    weave: object = None
+    #: the joint names (``robot/jointK``) in column order, for the limit checks' details
+    names: tuple[str, ...] = ()
 
 
 def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -47,7 +56,8 @@ def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarr
     t_world = np.einsum("nij,nj->ni", R_u, pd.seam_t[idx])
     y_world = np.cross(n_world, t_world)
     R_S = np.stack([t_world, y_world, n_world], axis=-1)
-    axis_des = R_S @ pd.T_S_T1[:3, 2]
+    axis_des = R_S @ pd.T_S_T1[:3, 2] if pd.seam_T_S_T1 is None else \
+        np.einsum("nij,nj->ni", R_S, pd.seam_T_S_T1[idx][:, :3, 2])
     torch = tf.angle_between(geo.axis[w], axis_des)
     return pd.t[w], dev, downhand, torch
 
@@ -96,10 +106,13 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     ratio_v = np.max(np.abs(qd_plan) / pd.vmax, axis=1)
     ratio_vs = np.max(np.abs(qd_sim) / pd.vmax, axis=1)
     ratio_a = np.max(np.abs(qdd_plan) / pd.amax, axis=1)
+    v_all = np.maximum(np.abs(qd_plan), np.abs(qd_sim)) / pd.vmax
     checks.append(upper_bound("joint_speed", np.maximum(ratio_v, ratio_vs), t, 1.0, "ratio",
-                              detail="max |qdot| / rated joint speed, planned and simulated"))
+                              detail="max |qdot| / rated joint speed, planned and simulated"
+                              + worst_joint(v_all, t, pd.names)))
     checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
-                              detail="max |qddot| / assumed acceleration limit, planned"))
+                              detail="max |qddot| / assumed acceleration limit, planned"
+                              + worst_joint(np.abs(qdd_plan) / pd.amax, t, pd.names)))
     # at rest at both ends: the mean joint speed over the first and the last sample interval,
     # as a fraction of the joint's speed limit. A C2 start (q ~ c t^3) reads c dt^2, ~1e-5 of
     # the limit here; starting at weld speed, as the papers do, reads a good fraction of it
@@ -126,6 +139,13 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     checks.append(upper_bound("torch_angle_deviation", np.maximum(torch_s, torch_p), tw,
                               limits.max_torch_angle_deviation, "deg", np.rad2deg(1.0),
                               detail="torch axis vs its set work/travel angles"))
+    from .process import angle_table_checks, weave_checks
+
+    more, more_metrics = angle_table_checks(pd, limits)
+    checks += more
+    more, weave_metrics, _ = weave_checks(pd)
+    checks += more
+    more_metrics.update(weave_metrics)
     nwarn = sum(warnings.values())
     checks.append(Check("mujoco_warnings", nwarn == 0, float(nwarn), 0.0, "count", None,
                         ", ".join(f"{k}: {v}" for k, v in warnings.items())))
@@ -145,5 +165,20 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
                        for c in contacts],
         "weld_time_s": float(len(tw) * dt),
         "pass_time_s": float(t[-1] - t[0]),
+        **more_metrics,
     }
     return checks, metrics
+
+
+def worst_joint(ratio: np.ndarray, t: np.ndarray, names: tuple[str, ...]) -> str:
+    """"; worst: <joint> at <t> s" for per-joint ratios (N, n) (the joint and time of the
+    largest), and where a ratio is over 1, the first time each joint goes over ("" if none)."""
+    if not len(names) or ratio.size == 0:
+        return ""
+    i, j = np.unravel_index(int(np.nanargmax(ratio)), ratio.shape)
+    text = f"; worst: {names[j]} at {t[i]:.2f} s"
+    over = [f"{names[k]} from {t[np.flatnonzero(ratio[:, k] > 1.0)[0]]:.2f} s"
+            for k in range(ratio.shape[1]) if np.any(ratio[:, k] > 1.0)]
+    if over:
+        text += "; over the limit: " + ", ".join(over)
+    return text

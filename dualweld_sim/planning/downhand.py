@@ -59,3 +59,20 @@ def work_frame_poses(spot: WeldSpot, frames: SeamFrames) -> np.ndarray:
 def torch_pose(spot: WeldSpot, angles: TorchAngles) -> np.ndarray:
     """T_R1_T1: the torch tip frame in R1 while welding (4, 4)."""
     return spot.pose() @ angles.T_S_T1()
+
+
+def torch_frames(work: np.ndarray, travel: np.ndarray, roll: float) -> np.ndarray:
+    """``TorchAngles(travel, work, roll).T_S_T1()`` for arrays of work and travel angles (N,)
+    rad: the torch tip frames in the seam frame (N, 4, 4)."""
+    work, travel = np.asarray(work, float), np.asarray(travel, float)
+    cw, sw, ct, st = np.cos(work), np.sin(work), np.cos(-travel), np.sin(-travel)
+    one, zero = np.ones_like(work), np.zeros_like(work)
+    Rx = np.stack([np.stack([one, zero, zero], -1), np.stack([zero, cw, -sw], -1),
+                   np.stack([zero, sw, cw], -1)], -2)
+    Ry = np.stack([np.stack([ct, zero, st], -1), np.stack([zero, one, zero], -1),
+                   np.stack([-st, zero, ct], -1)], -2)
+    fixed = tf.rot("x", np.pi) @ tf.rot("z", roll)
+    T = np.zeros(work.shape + (4, 4))
+    T[..., :3, :3] = Rx @ Ry @ fixed
+    T[..., 3, 3] = 1.0
+    return T

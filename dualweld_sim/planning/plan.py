@@ -54,6 +54,14 @@ class Plan:
     (M,) the pass time of each seam sample (s); T_S_T1 (4, 4) the set torch frame in the seam
     frame; failure when planning stopped (the samples are those planned up to it); notes for
     the log; detail the planner's own record (the cell's metrics and plots read it).
+
+    Weld process along the seam (each None when the scene has none): seam_T_S_T1 (M, 4, 4) the
+    set torch frame per seam sample where it changes along the seam (an angle table; T_S_T1
+    is then the lifted torch's), seam_table_angles (M, 2) the table's work and travel angle
+    (rad) at each seam sample; seam_weave (M,) m the weave's offset of each seam point (seam_p
+    is the woven point) along seam_lateral (M, 3) (unit, work frame) from the seam centre
+    line, seam_s (M,) m the arc length of each sample from its arc's start, and weave the
+    scene's ``planning.weave.WeaveSpec``.
     """
 
     t: np.ndarray
@@ -68,6 +76,12 @@ class Plan:
     failure: PlanFailure | None = None
     notes: list[str] = field(default_factory=list)
     detail: Any = None
+    seam_T_S_T1: np.ndarray | None = None
+    seam_table_angles: np.ndarray | None = None
+    seam_weave: np.ndarray | None = None
+    seam_lateral: np.ndarray | None = None
+    seam_s: np.ndarray | None = None
+    weave: Any = None
 
     def segment_spans(self) -> list[tuple[str, float, float]]:
         """(name, t0, t1) of each segment, for plots."""

@@ -8,7 +8,8 @@ Air moves (joint-space moves between welds) are straight lines in joint space,
 ``q(t) = q0 + s(t) (q1 - q0)``, timed by a time-optimal jerk-limited profile of the path
 parameter s in [0, 1] from ruckig (``line_move``): every joint keeps its speed, acceleration and
 jerk limit, all joints start and stop together (phase-synchronised), and the path is exactly the
-straight line, whatever its timing. The quintic smoothstep remains for the approach ramps.
+straight line, whatever its timing. A fixed joint-space path (the torch's approach and retract: the joints that
+lower the torch along its axis) is timed the same way along its own parameter (``path_profile``).
 """
 from __future__ import annotations
 
@@ -101,6 +102,13 @@ def line_profile(delta: np.ndarray, vmax: np.ndarray, amax: np.ndarray, jmax: np
     ``min_duration`` (s; a programmed move time), its duration rounded up to whole samples of
     dt (the profile is recomputed for that duration, so it still ends at rest on the sample)."""
     v, a, j = _path_limits(delta, vmax, amax, jmax)
+    return _sampled_unit(v, a, j, dt, min_duration)
+
+
+def _sampled_unit(v: float, a: float, j: float, dt: float, min_duration: float = 0.0
+                  ) -> LineProfile:
+    """ruckig's rest-to-rest s: 0 -> 1 within v, a, j (path units), lasting at least
+    ``min_duration`` (s), its duration rounded up to whole samples of dt, sampled every dt."""
     traj = _ruckig_unit(v, a, j, t_min=min_duration)
     # whole samples; where the optimum overruns them by < ROUND_TOLERANCE, the profile is
     # sampled to the last whole sample and ends there (s = 1; the rest of the optimum moves s
@@ -133,6 +141,43 @@ def line_move(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray
     q = q0 + prof.s[:, None] * (q1 - q0)
     q[-1] = q1
     return q
+
+
+#: a fixed path's parameter limits leave this share of each joint's acceleration and jerk limit
+#: to the path's curvature terms (q'' = q_s s'' + q_ss s'^2); the rest bounds s'' and s'''
+PATH_CURVATURE_SHARE = 0.5
+
+
+def path_profile(q_path: np.ndarray, vmax: np.ndarray, amax: np.ndarray, jmax: np.ndarray,
+                 dt: float, v_path: float = np.inf) -> LineProfile:
+    """Time-optimal jerk-limited timing (ruckig) of a fixed joint-space path q(s), given at
+    evenly spaced s in [0, 1] (q_path (K, n) rad, K >= 3), from rest to rest: |ds/dt| <=
+    v_path (1/s; e.g. a tool speed over the path's length) and every joint within vmax, amax,
+    jmax, the path's curvature taking at most PATH_CURVATURE_SHARE of a joint's acceleration
+    and jerk (q'' = q_s s'' + q_ss s'^2: s' is lowered until it does). The path itself is not
+    changed, only when each of its points is reached."""
+    q_path = np.asarray(q_path, float)
+    h = 1.0 / (len(q_path) - 1)
+    d = [q_path]
+    for _ in range(3):
+        d.append(np.gradient(d[-1], h, axis=0, edge_order=2))
+    d1, d2, d3 = (np.abs(x).max(axis=0) for x in d[1:])
+    m = d1 > 1e-12
+    if not np.any(m):
+        return _sampled_unit(1.0, 1.0, 1.0, dt)
+    c = PATH_CURVATURE_SHARE
+    v = min(v_path, float(np.min(vmax[m] / d1[m])) * LIMIT_MARGIN)
+    curved = d2 > 1e-12
+    if np.any(curved):   # s'^2 |q_ss| within the curvature's share of the acceleration
+        v = min(v, float(np.min(np.sqrt(c * amax[curved] / d2[curved]))))
+    a = float(np.min((1.0 - c) * amax[m] / d1[m]))
+    j = float(np.min((1.0 - c) * jmax[m] / d1[m]))
+    # jerk: q''' = q_s s''' + 3 q_ss s' s'' + q_sss s'^3; the last two within the share
+    extra = 3.0 * d2 * v * a + d3 * v ** 3
+    k = float(np.min(np.where(extra > 0, c * jmax / np.maximum(extra, 1e-300), np.inf)))
+    if k < 1.0:
+        v, a = v * k ** (1 / 3), a * k ** (1 / 3)
+    return _sampled_unit(v, a, j, dt)
 
 
 def quintic_move(q0: np.ndarray, q1: np.ndarray, t: np.ndarray, duration: float) -> np.ndarray:

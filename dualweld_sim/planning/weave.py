@@ -94,10 +94,11 @@ class Weave:
 
 
 def lateral_in_seam_frame(T_S_T1: np.ndarray) -> np.ndarray:
-    """The weave's unit direction (3,) in the seam frame: across the groove, perpendicular to
-    the travel direction x_S and to the torch axis (the torch's z), towards +y_S when the torch
-    stands along -z_S (the plane the work angle leaves free)."""
-    a = T_S_T1[:3, 2]
+    """The weave's unit direction (3,) in the seam frame (or (N, 3) for frames (N, 4, 4)):
+    across the groove, perpendicular to the travel direction x_S and to the torch axis (the
+    torch's z), towards +y_S when the torch stands along -z_S (the plane the work angle leaves
+    free)."""
+    a = np.asarray(T_S_T1)[..., :3, 2]
     lat = np.cross(np.array([1.0, 0.0, 0.0]), a)
-    lat = -lat if lat[1] < 0 else lat
-    return lat / np.linalg.norm(lat)
+    lat = np.where(lat[..., 1:2] < 0, -lat, lat)
+    return lat / np.linalg.norm(lat, axis=-1, keepdims=True)

@@ -19,6 +19,8 @@ import numpy as np
 from ... import transforms as tf
 from ...errors import InputError
 from ...kinematics.branches import LIMIT_TOL
+from ...planning.angle_table import ANGLE_DEG as TABLE_ANGLE_DEG, KNOTS as TABLE_KNOTS, \
+    AngleTable
 from ...planning.weave import (AMPLITUDE_MM, DWELL_S, FREQUENCY_HZ, SHAPES as WEAVE_SHAPES,
                                WAVELENGTH_MM, WeaveSpec)
 from ...scenefile.envelope import Envelope
@@ -47,7 +49,7 @@ TABLES: dict[str, set[str]] = {
                   "grip_diameter_mm"} | MESH_WORKPIECE_KEYS,
     "seam": {"type", "mitre", "alpha_deg", "arcs"}.union(*GEOMETRY_SEAM_KEYS.values()),
     "weld": {"spot_mm", "travel_yaw_deg", "speed_mm_s", "travel_angle_deg", "work_angle_deg",
-             "torch_roll_deg", "ramp_s", "lift_mm"},
+             "torch_roll_deg", "ramp_s", "lift_mm", "angle_table"},
     "weave": {"shape", "amplitude_mm", "wavelength_mm", "frequency_hz", "dwell_left_s",
               "dwell_centre_s", "dwell_right_s"},
 }
@@ -87,6 +89,8 @@ class WeldSpec:
     lift: float
     arcs: tuple[int, ...]
     weave: WeaveSpec | None = None
+    #: [weld.angle_table]: work / travel angle along the seam (planning/angle_table.py)
+    angle_table: AngleTable | None = None
 
 
 @dataclass(frozen=True)
@@ -428,7 +432,63 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
         lift=r.number("weld", wd, "lift_mm", 80.0, lo=1.0, hi=1000.0) * 1e-3,
         arcs=tuple(int(a) for a in arcs),
         weave=_weave(r),
+        angle_table=_angle_table(r, wd),
     )
+
+
+#: the keys of [weld.angle_table]
+ANGLE_TABLE_KEYS = {"s_mm", "fraction", "work_angle_deg", "travel_angle_deg", "periodic"}
+
+
+def _knot_list(r: SceneReader, where: str, d: dict, key: str, lo: float, hi: float | None
+               ) -> np.ndarray:
+    """A list of numbers of [weld.angle_table] within lo..hi."""
+    v = d[key]
+    if not isinstance(v, list) or not (TABLE_KNOTS[0] <= len(v) <= TABLE_KNOTS[1]):
+        raise r.fail(where, f"{key} must be a list of {TABLE_KNOTS[0]}-{TABLE_KNOTS[1]} "
+                     f"numbers, got {show(v)}", key)
+    return r.vector(where, d, key, len(v), lo=lo, hi=hi)
+
+
+def _angle_table(r: SceneReader, wd: dict) -> AngleTable | None:
+    """``[weld.angle_table]`` (planning/angle_table.py): knots ``s_mm`` (arc length along the
+    welded seam) or ``fraction`` (of its length), ``work_angle_deg`` and / or
+    ``travel_angle_deg`` (one value per knot; a list not given holds [weld]'s angle),
+    ``periodic`` (a closed loop); none without the table."""
+    if "angle_table" not in wd:
+        return None
+    where = "weld.angle_table"
+    d = wd["angle_table"]
+    if not isinstance(d, dict):
+        raise r.fail("weld", f"angle_table must be a table, got {show(d)}", "angle_table")
+    r.check_keys(where, d, ANGLE_TABLE_KEYS)
+    if ("s_mm" in d) == ("fraction" in d):
+        raise r.fail(where, "give exactly one of s_mm and fraction", "s_mm")
+    if "work_angle_deg" not in d and "travel_angle_deg" not in d:
+        raise r.fail(where, "give work_angle_deg and / or travel_angle_deg", None)
+    by_fraction = "fraction" in d
+    knots = _knot_list(r, where, d, "fraction", 0.0, 1.0) if by_fraction else \
+        _knot_list(r, where, d, "s_mm", 0.0, MAX_SIZE_MM) * 1e-3
+    key = "fraction" if by_fraction else "s_mm"
+    if np.any(np.diff(knots) <= 0.0):
+        raise r.fail(where, f"{key} must increase strictly", key)
+    angles = {}
+    for name in ("work_angle_deg", "travel_angle_deg"):
+        if name in d:
+            if not isinstance(d[name], list) or len(d[name]) != len(knots):
+                raise r.fail(where, f"{name} must give one angle per knot ({len(knots)}), got "
+                             f"{show(d[name])}", name)
+            angles[name] = np.deg2rad(r.vector(where, d, name, len(knots), lo=TABLE_ANGLE_DEG[0],
+                                               hi=TABLE_ANGLE_DEG[1]))
+        else:
+            const = r.number("weld", wd, name, 0.0)
+            angles[name] = np.full(len(knots), np.deg2rad(const))
+    periodic = r.boolean(where, d, "periodic", False)
+    try:
+        return AngleTable(knots, angles["work_angle_deg"], angles["travel_angle_deg"],
+                          by_fraction=by_fraction, periodic=periodic)
+    except ValueError as exc:
+        raise r.fail(where, str(exc), "periodic" if periodic else key) from None
 
 
 def _weave(r: SceneReader) -> WeaveSpec | None:

@@ -16,7 +16,8 @@ in the modules of this package, one job each; their public names are re-exported
 ``context`` resolves the scene into the quantities the steps read (``PassContext``), ``tracks``
 chooses r1's branch and r2's tracks, ``clearance`` probes tracks and joint-space moves,
 ``retreats`` lists where r1 may wait while r2 moves, ``failure`` says why planning stopped and
-``assembly`` strings the segments together. :func:`plan_pass` (here) runs them.
+``torch`` plans r1's approach, weld and retract per arc, ``assembly`` strings the segments
+together. :func:`plan_pass` (here) runs them.
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ from .failure import SINGULAR_SIN5, _jump_cause, _partial_welds, failed_plan, \
     r1_failure, r2_failure
 from ....planning.plan import Plan, PlanFailure, Segment
 from .result import ZhangPlanDetail
+from .torch import R1Arc, r1_arcs
 from .retreats import RETREAT_EXTRA, RETREAT_TURNS_DEG
 from .tracks import BRANCH_JUMP_FACTOR, LENGTH_QUANTUM, MAX_MOVE_PROBES, RATIO_RTOL, \
     TrackChoice, TrackOption, _margin, _track_score, choose_r1_branch, choose_tracks, \
@@ -43,7 +45,7 @@ from .tracks import BRANCH_JUMP_FACTOR, LENGTH_QUANTUM, MAX_MOVE_PROBES, RATIO_R
 __all__ = [
     "BRANCH_JUMP_FACTOR", "CLEARANCE_STRIDE", "LENGTH_QUANTUM", "MAX_MOVE_PROBES",
     "MOVE_CLEARANCE_RESERVE", "MOVE_PROBE_CHUNK", "RATIO_RTOL", "RETREAT_EXTRA",
-    "RETREAT_TURNS_DEG", "SINGULAR_SIN5", "PassContext", "Plan",
+    "RETREAT_TURNS_DEG", "SINGULAR_SIN5", "PassContext", "Plan", "R1Arc", "r1_arcs",
     "ZhangPlanDetail", "PlanFailure", "Segment",
     "TrackChoice", "TrackOption", "WeldArc", "_Builder", "_flange2_targets", "_jump_cause",
     "_margin", "_partial_welds", "_track_score", "choose_tracks", "joint_path", "plan_pass",
@@ -74,15 +76,19 @@ def plan_pass(scene: Scene, arm: Arm,
         return _failed(ctx, r1_failure(ctx, arm), notes)
     if not r1.clear:
         notes.append("no torch-robot branch keeps the clearance; taking the farthest from limits")
-    q1_app = r1.q  # (n_app, 6) lifted -> weld pose
-    home1 = ctx.home1 if ctx.home1 is not None else q1_app[0]
+    q_top = r1.q[0]  # lifted (the chosen branch)
+    home1 = ctx.home1 if ctx.home1 is not None else q_top
+    # r1 per arc: approach, weld (still, or along the angle table), retract
+    torch, failure = r1_arcs(ctx, arm, q_top)
+    if failure is not None:
+        return _failed(ctx, failure, notes)
     # r2: per arc, every start configuration whose track is continuous; the combination is
     # chosen as a whole (choose_tracks), every joint-space move probed with the torch lifted
-    options = r2_track_options(ctx, arm2, clearance, q1_app[-1])
+    options = r2_track_options(ctx, arm2, clearance, [a.weld for a in torch])
     if len(options) < len(ctx.arcs):
         failure, partial = r2_failure(ctx, arm2, scene.seam_index)
-        return _failed(ctx, failure, notes, q1_app[-1], partial)
-    moves = MoveProbe(ctx, arm, clearance, home1, q1_app[0]) if clearance is not None else None
+        return _failed(ctx, failure, notes, r1.q[-1], partial)
+    moves = MoveProbe(ctx, arm, clearance, home1, q_top) if clearance is not None else None
     choice = choose_tracks(options, arm2.weights, ctx.home2,
                            moves.move_ok if moves is not None else None,
                            alt_ok=moves.retreat_ok if moves is not None else None)
@@ -93,7 +99,7 @@ def plan_pass(scene: Scene, arm: Arm,
         notes.append("no choice of part-robot branches keeps the clearance on every "
                      f"joint-space move ({choice.probed} probed); taking the shortest")
     tracks = [options[n][i].q for n, i in enumerate(choice.index)]
-    return assemble(ctx, q1_app, tracks, home1, moves.retreat_for if choice.alt else None,
+    return assemble(ctx, torch, tracks, home1, moves.retreat_for if choice.alt else None,
                     notes)
 
 

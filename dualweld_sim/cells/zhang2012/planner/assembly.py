@@ -13,10 +13,11 @@ from typing import Callable
 import numpy as np
 
 from .clearance import joint_path
-from .context import PassContext, WeldArc
+from .context import PassContext, WeldArc, process_fields
 from ....planning.plan import Plan, Segment
 from ....planning.timing import round_up
 from .result import zhang_plan
+from .torch import R1Arc
 
 #: r1's retreat pose (6,) rad for r2's move (kind, q2 from, q2 to), or None to move plainly
 RetreatFor = Callable[[str, np.ndarray, np.ndarray], "np.ndarray | None"]
@@ -87,46 +88,46 @@ def _r2_move(b: _Builder, ctx: PassContext, retreat_for: RetreatFor | None, name
     _joint_move(b, ctx, f"r1_return_{tag}", np.concatenate([q1b, q2b]))
 
 
-def _weld_arc(b: _Builder, arc: WeldArc, q1_app: np.ndarray, q2: np.ndarray, offset: int
+def _weld_arc(b: _Builder, arc: WeldArc, r1: R1Arc, q2: np.ndarray, offset: int
               ) -> np.ndarray:
-    """Append arc k's approach (r1 along q1_app (n_app, 6), lifted -> weld), weld (r2 along q2
-    (n, 6), seam samples offset.. in the plan's seam arrays) and retract, with the arc's start
-    and crater dwell (``start_dwell_arc<k>``, ``crater_dwell_arc<k>``) around the weld; the
-    weld's sample times (n,) s."""
+    """Append arc k's approach (r1 along r1.approach, lifted -> weld), weld (r1 along r1.weld,
+    r2 along q2 (n, 6), seam samples offset.. in the plan's seam arrays) and retract, with the
+    arc's start and crater dwell (``start_dwell_arc<k>``, ``crater_dwell_arc<k>``) around the
+    weld; the weld's sample times (n,) s."""
     k = arc.k
-    b.add(f"approach_arc{k}", np.hstack([q1_app, np.tile(q2[0], (len(q1_app), 1))]))
+    b.add(f"approach_arc{k}", np.hstack([r1.approach, np.tile(q2[0], (len(r1.approach), 1))]))
     b.hold(f"start_dwell_arc{k}", arc.start_dwell)
     widx = offset + np.arange(len(q2))
     i_start = b.n - 1
-    b.add(f"weld_arc{k}", np.hstack([np.tile(q1_app[-1], (len(q2), 1)), q2]), welding=True,
-          widx=widx)
+    b.add(f"weld_arc{k}", np.hstack([r1.weld, q2]), welding=True, widx=widx)
     b.hold(f"crater_dwell_arc{k}", arc.crater_dwell)
-    b.add(f"retract_arc{k}", np.hstack([q1_app[::-1], np.tile(q2[-1], (len(q1_app), 1))]))
+    b.add(f"retract_arc{k}", np.hstack([r1.retract, np.tile(q2[-1], (len(r1.retract), 1))]))
     return (i_start + np.arange(len(q2))) * b.dt
 
 
-def assemble(ctx: PassContext, q1_app: np.ndarray, tracks: list[np.ndarray],
+def assemble(ctx: PassContext, torch: list[R1Arc], tracks: list[np.ndarray],
              home1: np.ndarray, retreat_for: RetreatFor | None, notes: list[str]) -> Plan:
-    """The whole pass: r1 along q1_app (n_app, 6) lifted -> weld for each arc, r2 along
+    """The whole pass: r1 along torch[n] (approach, weld, retract) for arc n, r2 along
     tracks[n] (n_k, 6) for arc n, both from and back to home (home1 (6,); r2's the scene's or
     arc 1's start); r2's moves with r1 out of the way where ``retreat_for`` says so."""
     home2 = ctx.home2 if ctx.home2 is not None else tracks[0][0]
+    q_top = torch[0].approach[0]  # r1 lifted
     b = _Builder(ctx.dt, np.concatenate([home1, home2]))
     if ctx.home2 is not None:
-        _r2_move(b, ctx, retreat_for, "move_to_start", "start", "start", q1_app[0], tracks[0][0])
+        _r2_move(b, ctx, retreat_for, "move_to_start", "start", "start", q_top, tracks[0][0])
     else:
-        _joint_move(b, ctx, "move_to_start", np.concatenate([q1_app[0], tracks[0][0]]))
+        _joint_move(b, ctx, "move_to_start", np.concatenate([q_top, tracks[0][0]]))
     seam_time, offset = [], 0
-    for arc, q2 in zip(ctx.arcs, tracks):
+    for arc, r1, q2 in zip(ctx.arcs, torch, tracks):
         if arc.k != ctx.arcs[0].k:
             _r2_move(b, ctx, retreat_for, f"return_before_arc{arc.k}", f"before_arc{arc.k}",
-                     "between", q1_app[0], q2[0])
-        seam_time.append(_weld_arc(b, arc, q1_app, q2, offset))
+                     "between", q_top, q2[0])
+        seam_time.append(_weld_arc(b, arc, r1, q2, offset))
         offset += len(q2)
     _r2_move(b, ctx, retreat_for, "return_home", "home", "home", home1, home2)
     t, q, widx = b.arrays()
     arcs = ctx.arcs[:len(tracks)]
-    return zhang_plan(t=t, q=q, segments=b.segments, weld_index=widx,
+    return zhang_plan(**process_fields(ctx, arcs),t=t, q=q, segments=b.segments, weld_index=widx,
                       seam_p=np.concatenate([a.frames.p for a in arcs]),
                       seam_t=np.concatenate([a.frames.t for a in arcs]),
                       seam_n=np.concatenate([a.frames.n for a in arcs]),

@@ -85,12 +85,13 @@ class TrackOption:
 
 
 def r2_track_options(ctx: PassContext, arm: Arm, clearance: Clearance | None,
-                     q1_weld: np.ndarray) -> list[list[TrackOption]]:
+                     q1_weld: np.ndarray | list[np.ndarray]) -> list[list[TrackOption]]:
     """Per weld arc, r2's tracks from every start configuration that are continuous, each
-    probed against r1 holding the torch at q1_weld (6,) rad; stops at the first arc with none
-    (fewer lists than arcs)."""
+    probed against r1 holding the torch at q1_weld (6,) rad (or, per arc, along r1's weld
+    joints q1_weld[n] (n_k, 6)); stops at the first arc with none (fewer lists than arcs)."""
     options: list[list[TrackOption]] = []
-    for arc in ctx.arcs:
+    for n, arc in enumerate(ctx.arcs):
+        q1 = q1_weld[n] if isinstance(q1_weld, list) else q1_weld
         opts = []
         starts = arm.ik(arc.targets[0])
         many = arm.track(arc.targets, starts) if len(starts) else None
@@ -98,7 +99,7 @@ def r2_track_options(ctx: PassContext, arm: Arm, clearance: Clearance | None,
             res = many.row(c)
             usable, ratio = _track_score(arm, res, ctx.dt)
             if usable:
-                blocked = track_clearance(clearance, q1_weld, res.q) < ctx.min_clearance
+                blocked = track_clearance(clearance, q1, res.q) < ctx.min_clearance
                 opts.append(TrackOption(res.q, bool(blocked), ratio, _margin(arm, res.q)))
         if not opts:
             break
