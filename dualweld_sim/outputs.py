@@ -81,6 +81,9 @@ def write_run(rec: RunRecord, out_dir: Path, choice: OutputChoice, progress: boo
             t0 = time.perf_counter()
             plot_plan_joints(plan, rec.joints, stage.path("plots"))
             rec.kind.plots(sc, plan, rec.pd, rec.analysis, stage)
+            from .render.weave_plot import plot_weave  # plots/weave.png when the pass weaves
+
+            plot_weave(rec.pd, stage.path("plots/weave.png"))
             rec.timings["plots_s"] = time.perf_counter() - t0
         if sc.output.video if choice.video is None else choice.video:
             from .render.pass_video import render_plan_video

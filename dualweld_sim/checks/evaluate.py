@@ -56,7 +56,7 @@ def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarr
     t_world = np.einsum("nij,nj->ni", R_u, pd.seam_t[idx])
     y_world = np.cross(n_world, t_world)
     R_S = np.stack([t_world, y_world, n_world], axis=-1)
-    axis_des = R_S @ pd.T_S_T1[:3, 2] if pd.seam_T_S_T1 is None else \
+    axis_des = R_S @ pd.T_S_T1[:3, 2] if getattr(pd, "seam_T_S_T1", None) is None else \
         np.einsum("nij,nj->ni", R_S, pd.seam_T_S_T1[idx][:, :3, 2])
     torch = tf.angle_between(geo.axis[w], axis_des)
     return pd.t[w], dev, downhand, torch
@@ -109,10 +109,10 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
     v_all = np.maximum(np.abs(qd_plan), np.abs(qd_sim)) / pd.vmax
     checks.append(upper_bound("joint_speed", np.maximum(ratio_v, ratio_vs), t, 1.0, "ratio",
                               detail="max |qdot| / rated joint speed, planned and simulated"
-                              + worst_joint(v_all, t, pd.names)))
+                              + worst_joint(v_all, t, getattr(pd, "names", ()))))
     checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
                               detail="max |qddot| / assumed acceleration limit, planned"
-                              + worst_joint(np.abs(qdd_plan) / pd.amax, t, pd.names)))
+                              + worst_joint(np.abs(qdd_plan) / pd.amax, t, getattr(pd, "names", ()))))
     # at rest at both ends: the mean joint speed over the first and the last sample interval,
     # as a fraction of the joint's speed limit. A C2 start (q ~ c t^3) reads c dt^2, ~1e-5 of
     # the limit here; starting at weld speed, as the papers do, reads a good fraction of it

@@ -53,7 +53,7 @@ def angle_table_checks(pd, limits) -> tuple[list[Check], dict]:
     """``torch_angle_table`` and ``torch_angle_table_simulated``: the planned and the simulated
     torch's work and travel angles, measured from its axis in the seam frame, against the
     table at every welding sample (within ANGLE_TABLE_TOL)."""
-    if pd.seam_table_angles is None:
+    if getattr(pd, "seam_table_angles", None) is None:
         return [], {}
     out, metrics = [], {}
     for geo, name, tol in ((pd.geo_plan, "torch_angle_table", ANGLE_TABLE_TOL),
@@ -81,34 +81,38 @@ def angle_table_checks(pd, limits) -> tuple[list[Check], dict]:
 @dataclass(frozen=True)
 class WeaveTrace:
     """The tip seen in the seam frame over one weld arc: time (K,) s, arc length along the
-    seam s (K,) m, lateral offset y (K,) m (+ left, along the weave's direction) and the
-    offset along the seam normal z (K,) m, both from the seam centre line."""
+    seam s (K,) m, lateral offset y (K,) m (+ left, along the weave's direction), the offset
+    along the seam normal z (K,) m and along its tangent x (K,) m, from the seam point."""
 
     arc: int
     t: np.ndarray
     s: np.ndarray
     y: np.ndarray
     z: np.ndarray
+    x: np.ndarray
 
 
 def weave_traces(geo, pd) -> list[WeaveTrace]:
     """The tip of ``geo`` in the seam frame per weld segment: subtract the seam centre line
     (the woven seam point minus its weave offset) and project on the weave direction."""
-    if pd.seam_weave is None:
+    if getattr(pd, "seam_weave", None) is None:
         return []
     w = np.flatnonzero(pd.weld_index >= 0)
     idx = pd.weld_index[w]
     T_u = geo.T_u[w]
-    centre = pd.seam_p[idx] - pd.seam_weave[idx][:, None] * pd.seam_lateral[idx]
+    xy = np.asarray(pd.seam_weave)[idx]
+    xy = np.stack([np.zeros_like(xy), xy], -1) if xy.ndim == 1 else xy
+    centre = pd.seam_p[idx] - xy[:, 1:2] * pd.seam_lateral[idx] - xy[:, 0:1] * pd.seam_t[idx]
     tip_u = np.einsum("nji,nj->ni", T_u[:, :3, :3], geo.tip[w] - T_u[:, :3, 3])
     d = tip_u - centre
     y = np.einsum("ni,ni->n", d, pd.seam_lateral[idx])
     z = np.einsum("ni,ni->n", d, pd.seam_n[idx])
+    x = np.einsum("ni,ni->n", d, pd.seam_t[idx])
     # arcs: the seam arc length restarts at 0
     starts = np.flatnonzero(np.diff(pd.seam_s[idx]) < 0) + 1
     out = []
     for k, m in enumerate(np.split(np.arange(len(w)), starts)):
-        out.append(WeaveTrace(k + 1, pd.t[w][m], pd.seam_s[idx][m], y[m], z[m]))
+        out.append(WeaveTrace(k + 1, pd.t[w][m], pd.seam_s[idx][m], y[m], z[m], x[m]))
     return out
 
 
@@ -131,11 +135,15 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
-def measure_weave(tr: WeaveTrace, amplitude: float, band: float) -> WeaveMeasure:
+def measure_weave(tr: WeaveTrace, amplitude: float, band: float,
+                  sweep_band: tuple[float, float] = (0.0, 0.0)) -> WeaveMeasure:
     """Amplitude (the largest |y|), wavelength and dwells of a trace: a sample is at the left
-    (right) edge when y is within ``band`` (m) of +A (-A) and at the centre when |y| < band and
-    the tip is not crossing (its neighbours within the band too); dwells are counted only in
-    the stretch of constant travel speed (the ramps are left out: there a dwell is a length)."""
+    (right) edge when y is within ``band`` (m) of +A (-A) and at the centre when |y| < band;
+    a dwell is the time of a run of such samples less the time the sweeps into and out of it
+    spend within the band by their shape (``sweep_band``: the lengths (m) of a sweep within
+    the band of its edge and of the centre, ``Weave.band_lengths``, at the steady speed);
+    dwells are counted only in the stretch of constant travel speed (the ramps are left out:
+    there a dwell is a length)."""
     y, t, s = tr.y, tr.t, tr.s
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     v = np.gradient(s, t) if len(t) > 1 else np.zeros_like(s)
@@ -143,20 +151,22 @@ def measure_weave(tr: WeaveTrace, amplitude: float, band: float) -> WeaveMeasure
     steady = np.abs(v - vmax) <= 1e-6 * max(vmax, 1e-12)
     A = float(np.max(np.abs(y))) if len(y) else 0.0
 
-    def dwells(mask: np.ndarray) -> np.ndarray:
+    def dwells(mask: np.ndarray, extra: float) -> np.ndarray:
         out = []
         for i, j in _runs(mask):
             if i > 0 and j < len(mask) and steady[max(i - 1, 0):j + 1].all():
-                out.append((j - i) * dt)
+                out.append((j - i) * dt - 2.0 * extra / max(vmax, 1e-12))
         return np.array(out)
 
     left = y > amplitude - band
     right = y < -amplitude + band
     centre = np.abs(y) < band
+    e_edge, e_centre = sweep_band
     # the left edge's arrivals: their spacing in arc length is the wavelength
     arrivals = [s[i] for i, _ in _runs(left)]
     L = float(np.mean(np.diff(arrivals))) if len(arrivals) > 2 else float("nan")
-    return WeaveMeasure(A, L, dwells(left), dwells(right), dwells(centre))
+    return WeaveMeasure(A, L, dwells(left, e_edge), dwells(right, e_edge),
+                        dwells(centre, e_centre))
 
 
 #: the edge / centre band of the dwell measurement: the simulated tip's lateral tracking error
@@ -170,7 +180,7 @@ def weave_checks(pd) -> tuple[list[Check], dict, list[WeaveTrace]]:
     torch tip in the seam frame, and the simulated traces (for the plot). A sample counts as at
     an edge (the centre) when within a band of +-A (0): the simulated tip's lateral tracking
     error in that arc plus WEAVE_BAND_FLOOR (the measurement cannot resolve less)."""
-    if pd.seam_weave is None:
+    if getattr(pd, "seam_weave", None) is None:
         return [], {}, []
     traces = weave_traces(pd.geo_sim, pd)
     planned = weave_traces(pd.geo_plan, pd)
@@ -182,7 +192,7 @@ def weave_checks(pd) -> tuple[list[Check], dict, list[WeaveTrace]]:
         v = float(np.max(np.gradient(tr.s, tr.t)))
         want = spec.at_speed(v)
         band = float(np.max(np.abs(tr.y - tp.y))) + WEAVE_BAND_FLOOR
-        m = measure_weave(tr, spec.amplitude, band)
+        m = measure_weave(tr, spec.amplitude, band, want.band_lengths(band))
         e_amp = abs(m.amplitude - want.amplitude) / want.amplitude
         e_len = abs(m.wavelength - want.wavelength) / want.wavelength \
             if np.isfinite(m.wavelength) else np.inf
@@ -197,6 +207,9 @@ def weave_checks(pd) -> tuple[list[Check], dict, list[WeaveTrace]]:
                                 ("right", m.right, spec.dwell_right),
                                 ("centre", m.centre, spec.dwell_centre)):
             if goal > 0 and len(got):
+                # a zero-length sweep's crossing of the centre is no dwell: only runs longer
+                # than half the set dwell count as the dwell (the others are crossings)
+                got = got[got > 0.5 * goal] if name == "centre" else got
                 e = float(np.max(np.abs(got - goal)))
                 arc_m[f"dwell_{name}_s"] = [float(got.min()), float(got.max())]
                 if e >= worst["dwell"][0]:

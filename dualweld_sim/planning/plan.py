@@ -60,7 +60,7 @@ class Plan:
     is then the lifted torch's), seam_table_angles (M, 2) the table's work and travel angle
     (rad) at each seam sample; seam_weave (M,) m the weave's offset of each seam point (seam_p
     is the woven point) along seam_lateral (M, 3) (unit, work frame) from the seam centre
-    line, seam_s (M,) m the arc length of each sample from its arc's start, and weave the
+    line, or (M, 2) m: the offset along the seam tangent (x) and along seam_lateral (y), seam_s (M,) m the arc length of each sample from its arc's start, and weave the
     scene's ``planning.weave.WeaveSpec``.
     """
 

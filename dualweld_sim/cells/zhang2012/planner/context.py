@@ -25,13 +25,16 @@ class WeldArc:
     """Weld arc k of the seam, resampled for the weld profile: frames in work_frame (m) and
     r2's flange targets (n, 4, 4) in R2, one per sample; the start and crater dwell (s) of its
     schedule (``[schedule]``, segment ``weld_arc<k>``); with ``[weave]``, frames.p is the woven
-    path: the seam point + weave (n,) m * lateral (n, 3) (unit, work_frame), t and n the seam's."""
+    path: the seam point + weave[:, 1] m * lateral (n, 3) (unit, work_frame) + weave[:, 0] m * the
+    seam tangent, t and n the seam's."""
 
     k: int
     frames: SeamFrames
     targets: np.ndarray
     start_dwell: float = 0.0
     crater_dwell: float = 0.0
+    #: (n, 2) m: the weave's offset along the seam (x, along frames.t) and across it (y, along
+    #: ``lateral``) of each sample
     weave: np.ndarray | None = None
     lateral: np.ndarray | None = None
     #: with [weld.angle_table]: the torch frame in the seam frame (n, 4, 4) and the torch tip
@@ -147,8 +150,11 @@ def _woven(scene: Scene, frames: SeamFrames, speed: float, T_S_T1: np.ndarray | 
                              roll=w.torch_roll).T_S_T1()
     R = frames.rotations()
     lat = np.einsum("nij,nj->ni", R, np.broadcast_to(lateral_in_seam_frame(T_S_T1), (len(R), 3)))
-    y = weave.offset(frames.s - frames.s[0])
-    return SeamFrames(s=frames.s, p=frames.p + y[:, None] * lat, t=frames.t, n=frames.n), y, lat
+    x, y = weave.offsets(frames.s - frames.s[0])
+    # the woven point: across the groove, and for triangle / circle along the seam's tangent;
+    # the weave's x goes with the lateral offset in ``lateral`` as x t + y lat (Plan.seam_weave)
+    p = frames.p + y[:, None] * lat + x[:, None] * frames.t
+    return SeamFrames(s=frames.s, p=p, t=frames.t, n=frames.n), np.stack([x, y], -1), lat
 
 
 #: the torch's approach and retract paths are given (and IK-tracked for their timing) at this
