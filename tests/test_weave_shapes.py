@@ -174,3 +174,30 @@ def test_a_woven_run_measures_the_simulated_tip_and_plots_it(woven_run):
         assert arc["amplitude_mm"] != arc["planned_amplitude_mm"]
     assert "worst: r" in checks["joint_speed"].detail
     assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_positioner_cell_weaves_the_same_table():
+    """[weave] in the robot + positioner cell: the weld targets are the helix points plus the
+    weave's offsets, across the groove perpendicular to the tangent and the torch axis."""
+    from dualweld_sim.cells.my2019_positioner.planner import _weld_targets, helix_of
+
+    text = (SCENES / "my2019_fdv8_helix_slow.toml").read_text()
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "helix_woven.toml"
+        p.write_text(text + '\n[weave]\nshape = "triangle"\namplitude_mm = 2.0\n'
+                     'wavelength_mm = 8.0\ndwell_left_s = 0.1\n')
+        sc = scene_mod.load(p)
+    tg, tau, seam_p, seam_t, seam_n, process = _weld_targets(sc, sc.dt, sc.work_angle,
+                                                             sc.travel_angle, None)
+    helix = helix_of(sc)
+    lat = process["seam_lateral"]
+    xy = process["seam_weave"]
+    centre = seam_p - xy[:, 1:2] * lat - xy[:, 0:1] * seam_t
+    assert np.abs(centre - helix.position(tau)).max() < 1e-12       # the seam point, exactly
+    assert np.abs(np.sum(lat * seam_t, axis=1)).max() < 1e-12
+    assert np.abs(np.sum(lat * tg.F[:, :, 2], axis=1)).max() < 1e-12
+    w = sc.weave.at_speed(float(np.linalg.norm(helix.velocity(0.0))))
+    x, y = w.offsets(process["seam_s"])
+    assert np.allclose(xy, np.stack([x, y], -1), atol=0) and np.abs(y).max() == 2e-3

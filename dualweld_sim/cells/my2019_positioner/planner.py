@@ -46,11 +46,34 @@ class HelixPlanDetail:
 
 def _helix_plan(t: np.ndarray, q: np.ndarray, segments: list[Segment], weld_index: np.ndarray,
                 seam: tuple, T_S_T1: np.ndarray, detail: HelixPlanDetail,
-                failure: PlanFailure | None) -> Plan:
+                failure: PlanFailure | None, process: dict | None = None) -> Plan:
     seam_p, seam_t, seam_n = seam
+    m = len(seam_p)
+    extra = {k: (v[:m] if isinstance(v, np.ndarray) else v) for k, v in (process or {}).items()}
     return Plan(t=t, q=q, segments=segments, weld_index=weld_index, seam_p=seam_p,
                 seam_t=seam_t, seam_n=seam_n, seam_time=t[weld_index >= 0], T_S_T1=T_S_T1,
-                failure=failure, detail=detail)
+                failure=failure, detail=detail, **extra)
+
+
+def woven(scene: PositionerScene, tg: TaskTargets, t: np.ndarray, s: np.ndarray,
+          speed: float) -> tuple[TaskTargets, dict]:
+    """The weld targets with the scene's [weave] added to the tip's points (the torch axis and
+    the seam normal kept: downhand holds for the seam) and the Plan's weave fields; unchanged
+    and {} without a weave. The weave runs across the groove perpendicular to the tangent t
+    (N, 3) and the torch axis (the target frame's third column), towards n x t; s (N,) m."""
+    if scene.weave is None:
+        return tg, {}
+    try:
+        w = scene.weave.at_speed(speed)
+    except ValueError as exc:
+        raise InputError(f"{scene.path.name}: [weave] {exc}") from None
+    lat = np.cross(t, tg.F[:, :, 2])
+    lat = np.where(np.sum(lat * np.cross(tg.n, t), axis=1, keepdims=True) < 0, -lat, lat)
+    lat /= np.linalg.norm(lat, axis=1, keepdims=True)
+    x, y = w.offsets(s - s[0])
+    p = tg.p + y[:, None] * lat + x[:, None] * t
+    return TaskTargets(p, tg.F, tg.n), {"seam_weave": np.stack([x, y], -1), "seam_lateral": lat,
+                                        "seam_s": s - s[0], "weave": scene.weave}
 
 
 def helix_of(scene: PositionerScene) -> Helix:
@@ -107,22 +130,25 @@ def geometry_seam(scene: PositionerScene, parts: tuple | None = None):
 
 def _weld_targets(scene: PositionerScene, dt: float, work: float, travel: float,
                   parts: tuple | None):
-    """Weld targets, the seam's path parameter at each sample (helix time or s / speed) and
-    the seam points, tangents and normals (M, 3) in W."""
+    """Weld targets, the seam's path parameter at each sample (helix time or s / speed), the
+    seam points (woven, with a [weave]), tangents and normals (M, 3) in W and the Plan's weave
+    fields (``woven``)."""
     if scene.seam is None:
         helix = helix_of(scene)
         speed = float(np.linalg.norm(helix.velocity(0.0)))
         prof = weld_profile(speed * helix.duration, speed, scene.ramp, dt)
         tau = prof.s / speed
         S = helix.seam_frame(tau)
-        return (helix_targets(helix, tau, work, travel), tau, helix.position(tau),
-                S[..., 0], S[..., 1])
+        tg, process = woven(scene, helix_targets(helix, tau, work, travel), S[..., 0], prof.s,
+                            speed)
+        return tg, tau, tg.p, S[..., 0], S[..., 1], process
     seam = geometry_seam(scene, parts)
     length = resample_arclength(seam, s_query=np.array([0.0, 1e9])).length
     prof = weld_profile(length, scene.seam.speed, scene.ramp, dt)
     fr = resample_arclength(seam, s_query=prof.s)
-    return (seam_targets(fr.p, fr.t, fr.n, work, travel), prof.s / scene.seam.speed,
-            fr.p, fr.t, fr.n)
+    tg, process = woven(scene, seam_targets(fr.p, fr.t, fr.n, work, travel), fr.t, prof.s,
+                        scene.seam.speed)
+    return tg, prof.s / scene.seam.speed, tg.p, fr.t, fr.n, process
 
 
 def downhand_positioner_angles(cell: RedundantCell, p_w: np.ndarray, n_w: np.ndarray,
@@ -178,7 +204,8 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     opts = options(scene)
     dt = scene.dt
     work, travel = scene.work_angle, scene.travel_angle
-    weld_tg, tau, seam_p, seam_t, seam_n = _weld_targets(scene, dt, work, travel, parts)
+    weld_tg, tau, seam_p, seam_t, seam_n, process = _weld_targets(scene, dt, work, travel,
+                                                                   parts)
     T_S_T1 = seam_torch_frame(seam_t[0], seam_n[0], weld_tg.F[0])
     vmax = cell.max_speed * scene.motion.transition_speed_fraction
     amax = scene.motion.max_accel
@@ -237,14 +264,14 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
         if res.failure is None and not np.all(cell.in_range(res.q)):
             k = int(np.argmin(cell.in_range(res.q)))
             pieces.append((name, welding, res.q[:k], res.iterations[:k]))
-            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n), tau, q_start, dt, PlanFailure(
+            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, PlanFailure(
                 t_now + k * dt, name, "joint_range", ROBOT,
                 f"joint beyond its range at sample {k}: q = "
                 f"{np.array2string(np.rad2deg(res.q[k]), precision=1)} deg"))
         if res.failure is not None:
             pieces.append((name, welding, res.q, res.iterations))
             f = res.failure
-            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n), tau, q_start, dt, PlanFailure(
+            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, PlanFailure(
                 f.t, name, "not_converged", ROBOT, str(f)))
         pieces.append((name, welding, res.q, res.iterations))
         t_now += (len(res.q) - 1) * dt
@@ -253,7 +280,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     q_home = np.concatenate([home[:6], q_end[6:]])
     move = _air_move(q_end, q_home, vmax, amax, jmax, dt)
     pieces.append(("return_home", False, move, np.zeros(len(move), dtype=int)))
-    return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n), tau, q_start, dt, None)
+    return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, None)
 
 
 def _air_move(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,
@@ -291,7 +318,7 @@ def _assemble(pieces, T_S_T1: np.ndarray, seam: tuple, tau: np.ndarray,
         if s.welding and not s.dwell and s.i0 > 0:
             weld_index[s.i0] = 0
     m = int(weld_index.max()) + 1 if np.any(weld_index >= 0) else 0
-    seam_p, seam_t, seam_n = seam
+    seam_p, seam_t, seam_n, process = seam
     return _helix_plan(np.arange(len(q)) * dt, q, segs, weld_index,
                        (seam_p[:m], seam_t[:m], seam_n[:m]), T_S_T1,
-                       HelixPlanDetail(tau[:m], np.concatenate(its), q_start), failure)
+                       HelixPlanDetail(tau[:m], np.concatenate(its), q_start), failure, process)

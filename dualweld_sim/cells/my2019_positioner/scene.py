@@ -22,6 +22,8 @@ from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, Geom
                                    resolve_mesh_parts)
 from ...scenefile.reader import SceneReader, check_type_keys
 from ...seams.from_scene import MeshPartsSpec
+from ...planning.weave import WeaveSpec
+from ...scenefile.weave import WEAVE_KEYS, read_weave
 
 CELL = "my2019_positioner"
 WORKPIECE_TYPES = ("tube", "mesh")
@@ -35,6 +37,7 @@ TABLES: dict[str, set[str]] = {
     "seam": _HELIX_KEYS.union(*GEOMETRY_SEAM_KEYS.values()),
     "weld": {"work_angle_deg", "travel_angle_deg", "ramp_s", "lift_mm", "speed_mm_s"},
     "clik": {"tol_mm", "tol_deg", "compare_paper_law", "paper_kp", "paper_dt_s"},
+    "weave": WEAVE_KEYS,
 }
 _WORKPIECE_KEYS = {"tube": _TUBE_KEYS, "mesh": MESH_WORKPIECE_KEYS}
 _SEAM_KEYS = {"helix": _HELIX_KEYS, **GEOMETRY_SEAM_KEYS}
@@ -116,6 +119,8 @@ class PositionerScene(Envelope):
     seam: GeometrySeamSpec | None = None   # None: the helix of ``helix``
     #: the [seam] table of a geometry seam as read (start_near_mm is resolved into seam.start)
     seam_read: GeometrySeamRead | None = None
+    #: [weave] (planning/weave.py), the same table as the two-robot cell's; None: no weave
+    weave: WeaveSpec | None = None
 
     @property
     def dt(self) -> float:
@@ -226,7 +231,8 @@ def _weld(r: SceneReader, wd: dict[str, Any]) -> dict:
         work_angle=np.deg2rad(r.number("weld", wd, "work_angle_deg", 0.0, lo=-45, hi=45)),
         travel_angle=np.deg2rad(r.number("weld", wd, "travel_angle_deg", 0.0, lo=-45, hi=45)),
         ramp=r.number("weld", wd, "ramp_s", 1.0, lo=0.0, hi=30.0),
-        lift=r.number("weld", wd, "lift_mm", 50.0, lo=1.0, hi=1000.0) * 1e-3)
+        lift=r.number("weld", wd, "lift_mm", 50.0, lo=1.0, hi=1000.0) * 1e-3,
+        weave=read_weave(r))
 
 
 def _tube_scene(r: SceneReader, wp: dict, se: dict, wd: dict, common: dict) -> PositionerScene:

@@ -21,8 +21,8 @@ from ...errors import InputError
 from ...kinematics.branches import LIMIT_TOL
 from ...planning.angle_table import ANGLE_DEG as TABLE_ANGLE_DEG, KNOTS as TABLE_KNOTS, \
     AngleTable
-from ...planning.weave import (AMPLITUDE_MM, DWELL_S, FREQUENCY_HZ, SHAPES as WEAVE_SHAPES,
-                               WAVELENGTH_MM, WeaveSpec)
+from ...planning.weave import WeaveSpec
+from ...scenefile.weave import WEAVE_KEYS, read_weave
 from ...scenefile.envelope import Envelope
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
                                    read_geometry_seam, read_mesh_parts, resolve_geometry_seam,
@@ -50,8 +50,7 @@ TABLES: dict[str, set[str]] = {
     "seam": {"type", "mitre", "alpha_deg", "arcs"}.union(*GEOMETRY_SEAM_KEYS.values()),
     "weld": {"spot_mm", "travel_yaw_deg", "speed_mm_s", "travel_angle_deg", "work_angle_deg",
              "torch_roll_deg", "ramp_s", "lift_mm", "angle_table"},
-    "weave": {"shape", "amplitude_mm", "wavelength_mm", "frequency_hz", "dwell_left_s",
-              "dwell_centre_s", "dwell_right_s"},
+    "weave": WEAVE_KEYS,
 }
 _GRIP_KEYS = {"T2_in_u_xyz_mm", "T2_in_u_rpy_deg"}
 _WORKPIECE_KEYS = {
@@ -431,7 +430,7 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
         ramp=r.number("weld", wd, "ramp_s", 1.0, lo=0.0, hi=30.0),
         lift=r.number("weld", wd, "lift_mm", 80.0, lo=1.0, hi=1000.0) * 1e-3,
         arcs=tuple(int(a) for a in arcs),
-        weave=_weave(r),
+        weave=read_weave(r),
         angle_table=_angle_table(r, wd),
     )
 
@@ -489,28 +488,6 @@ def _angle_table(r: SceneReader, wd: dict) -> AngleTable | None:
                           by_fraction=by_fraction, periodic=periodic)
     except ValueError as exc:
         raise r.fail(where, str(exc), "periodic" if periodic else key) from None
-
-
-def _weave(r: SceneReader) -> WeaveSpec | None:
-    """``[weave]`` (planning/weave.py): none without the table."""
-    if "weave" not in r.data:
-        return None
-    wv = r.table("weave")
-    shape = r.choice("weave", wv, "shape", "zigzag", sorted(WEAVE_SHAPES), "shape")
-    if ("wavelength_mm" in wv) == ("frequency_hz" in wv):
-        raise r.fail("weave", "give exactly one of wavelength_mm and frequency_hz",
-                     "wavelength_mm" if "wavelength_mm" in wv else None)
-    return WeaveSpec(
-        shape=shape,
-        amplitude=r.number("weave", wv, "amplitude_mm", lo=AMPLITUDE_MM[0],
-                           hi=AMPLITUDE_MM[1]) * 1e-3,
-        wavelength=r.number("weave", wv, "wavelength_mm", lo=WAVELENGTH_MM[0],
-                            hi=WAVELENGTH_MM[1]) * 1e-3 if "wavelength_mm" in wv else None,
-        frequency=r.number("weave", wv, "frequency_hz", lo=FREQUENCY_HZ[0], hi=FREQUENCY_HZ[1])
-        if "frequency_hz" in wv else None,
-        dwell_left=r.number("weave", wv, "dwell_left_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_centre=r.number("weave", wv, "dwell_centre_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_right=r.number("weave", wv, "dwell_right_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]))
 
 
 # ----------------------------------------------------------------------------- steps of resolve
