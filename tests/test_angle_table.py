@@ -212,3 +212,17 @@ def test_random_tables_plan_exactly_or_fail_naming_the_cause(tmp_path_factory, w
         assert names[j] in detail and "over the limit" in detail
     else:
         assert "over the limit" not in detail
+
+
+def test_program_check_reads_the_torch_axis_per_seam_row():
+    """plan.json's seam_torch_axis_S (an angle table) gives the program check its set torch
+    axis at fractional seam rows, interpolated and unit; none without a table."""
+    from dualweld_sim.program.check import _torch_frames
+
+    T = torch_frames(D(np.array([0.0, 10.0, 20.0])), np.zeros(3), 0.0)
+    info = {"seam_torch_axis_S": T[:, :3, 2].tolist()}
+    got = _torch_frames(info, np.array([0.0, 1.0, 2.0, 1.5]))
+    assert np.allclose(got[:3, :3, 2], T[:, :3, 2], atol=1e-15)
+    w, _ = torch_axis_angles(got[:, :3, 2])
+    assert np.rad2deg(w[3]) == pytest.approx(15.0, abs=1e-9)     # halfway between rows 1, 2
+    assert _torch_frames({}, np.array([0.0])) is None

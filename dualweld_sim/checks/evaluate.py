@@ -112,7 +112,8 @@ def evaluate(pd: PassData, limits, contacts, warnings: dict[str, int],
                               + worst_joint(v_all, t, getattr(pd, "names", ()))))
     checks.append(upper_bound("joint_acceleration", ratio_a, t, 1.0, "ratio",
                               detail="max |qddot| / assumed acceleration limit, planned"
-                              + worst_joint(np.abs(qdd_plan) / pd.amax, t, getattr(pd, "names", ()))))
+                              + worst_joint(np.abs(qdd_plan) / pd.amax, t,
+                                            getattr(pd, "names", ()))))
     # at rest at both ends: the mean joint speed over the first and the last sample interval,
     # as a fraction of the joint's speed limit. A C2 start (q ~ c t^3) reads c dt^2, ~1e-5 of
     # the limit here; starting at weld speed, as the papers do, reads a good fraction of it

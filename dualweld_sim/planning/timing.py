@@ -8,8 +8,9 @@ Air moves (joint-space moves between welds) are straight lines in joint space,
 ``q(t) = q0 + s(t) (q1 - q0)``, timed by a time-optimal jerk-limited profile of the path
 parameter s in [0, 1] from ruckig (``line_move``): every joint keeps its speed, acceleration and
 jerk limit, all joints start and stop together (phase-synchronised), and the path is exactly the
-straight line, whatever its timing. A fixed joint-space path (the torch's approach and retract: the joints that
-lower the torch along its axis) is timed the same way along its own parameter (``path_profile``).
+straight line, whatever its timing. A fixed joint-space path (the torch's approach and
+retract: the joints that lower the torch along its axis) is timed the same way along its own
+parameter (``path_profile``).
 """
 from __future__ import annotations
 

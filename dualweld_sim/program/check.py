@@ -74,13 +74,15 @@ def find_programs(program_dir: Path) -> list[tuple[str, Path]]:
 
 def _project(run: RunData, tl: Timeline) -> tuple[np.ndarray, ...]:
     """For each welding sample of the timeline: the planned seam point, normal and tangent
-    nearest the commanded torch tip, and the plan sample (fractional) it belongs to."""
+    nearest the commanded torch tip, the plan sample (fractional) it belongs to and the seam
+    row (fractional, into the run's seam arrays)."""
     w = np.flatnonzero(tl.weld)
     rows = run.weld_rows()
     P = np.empty((len(w), 3))
     N = np.empty((len(w), 3))
     Tg = np.empty((len(w), 3))
     plan_i = np.empty(len(w))
+    seam_i = np.empty(len(w))
     for r in range(int(tl.run.max()) + 1 if len(w) else 0):
         sel = np.flatnonzero(tl.run[w] == r)
         if r >= len(rows):
@@ -116,7 +118,23 @@ def _project(run: RunData, tl: Timeline) -> tuple[np.ndarray, ...]:
         N[sel] = nn / np.linalg.norm(nn, axis=1, keepdims=True)
         Tg[sel] = tt / np.linalg.norm(tt, axis=1, keepdims=True)
         plan_i[sel] = seg.i0 + jj + best_f
-    return P, N, Tg, plan_i
+        seam_i[sel] = k0 + jj + best_f
+    return P, N, Tg, plan_i, seam_i
+
+
+def _torch_frames(info: dict, seam_i: np.ndarray) -> np.ndarray | None:
+    """The set torch frame per welding sample (K, 4, 4; only its axis, the z column, is set)
+    where it changes along the seam (plan.json ``seam_torch_axis_S``, an angle table),
+    interpolated at the fractional seam rows seam_i (K,); None where it does not."""
+    if "seam_torch_axis_S" not in info:
+        return None
+    a = np.asarray(info["seam_torch_axis_S"], float)
+    j = np.clip(np.floor(seam_i).astype(int), 0, len(a) - 2)
+    f = (seam_i - j)[:, None]
+    z = a[j] + f * (a[j + 1] - a[j])
+    T = np.tile(np.eye(4), (len(seam_i), 1, 1))
+    T[:, :3, 2] = z / np.linalg.norm(z, axis=1, keepdims=True)
+    return T
 
 
 def _weld_targets(prog: ReadProgram) -> int:
@@ -141,12 +159,13 @@ def check_one(run: RunData, model: mujoco.MjModel, dialect: str, folder: Path,
     say(f"{dialect}: {len(tl.t)} samples ({tl.t[-1]:.1f} s) from {folder}")
     sim, q_sim, geo_p, geo_s = simulate_pass(model, J["names"], tl.t, tl.q, timings, say)
     t0 = time.perf_counter()
-    P, N, Tg, plan_i = _project(run, tl)
+    P, N, Tg, plan_i, seam_i = _project(run, tl)
     widx = np.full(len(tl.t), -1)
     widx[tl.weld] = np.arange(int(tl.weld.sum()))
     pd = PassData(t=tl.t, q_plan=tl.q, q_sim=q_sim, geo_plan=geo_p, geo_sim=geo_s,
                   weld_index=widx, seam_p=P, seam_t=Tg, seam_n=N,
-                  T_S_T1=np.asarray(info["T_S_T1"]), lower=np.asarray(J["lower"]),
+                  T_S_T1=np.asarray(info["T_S_T1"]), seam_T_S_T1=_torch_frames(info, seam_i),
+                  lower=np.asarray(J["lower"]),
                   upper=np.asarray(J["upper"]), vmax=np.asarray(J["max_speed"]),
                   amax=np.asarray(J["max_accel"]))
     li = info["limits"]

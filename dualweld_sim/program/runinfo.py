@@ -96,6 +96,8 @@ def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
                    "max_torch_angle_deviation": lim.max_torch_angle_deviation,
                    "min_clearance": lim.min_clearance},
     }
+    if getattr(plan, "seam_T_S_T1", None) is not None:  # an angle table: the axis per seam row
+        info["seam_torch_axis_S"] = np.asarray(plan.seam_T_S_T1)[:, :3, 2].tolist()
     info.update(cells.run_info(cell, scene))
     info["export"] = {"dialects": list(ex.dialects) if ex.dialects is not None
                       else info["default_dialects"],

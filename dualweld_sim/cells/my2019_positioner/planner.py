@@ -206,6 +206,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     work, travel = scene.work_angle, scene.travel_angle
     weld_tg, tau, seam_p, seam_t, seam_n, process = _weld_targets(scene, dt, work, travel,
                                                                    parts)
+    seam = (seam_p, seam_t, seam_n, process)
     T_S_T1 = seam_torch_frame(seam_t[0], seam_n[0], weld_tg.F[0])
     vmax = cell.max_speed * scene.motion.transition_speed_fraction
     amax = scene.motion.max_accel
@@ -264,14 +265,14 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
         if res.failure is None and not np.all(cell.in_range(res.q)):
             k = int(np.argmin(cell.in_range(res.q)))
             pieces.append((name, welding, res.q[:k], res.iterations[:k]))
-            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, PlanFailure(
+            return _assemble(pieces, T_S_T1, seam, tau, q_start, dt, PlanFailure(
                 t_now + k * dt, name, "joint_range", ROBOT,
                 f"joint beyond its range at sample {k}: q = "
                 f"{np.array2string(np.rad2deg(res.q[k]), precision=1)} deg"))
         if res.failure is not None:
             pieces.append((name, welding, res.q, res.iterations))
             f = res.failure
-            return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, PlanFailure(
+            return _assemble(pieces, T_S_T1, seam, tau, q_start, dt, PlanFailure(
                 f.t, name, "not_converged", ROBOT, str(f)))
         pieces.append((name, welding, res.q, res.iterations))
         t_now += (len(res.q) - 1) * dt
@@ -280,7 +281,7 @@ def plan_helix_pass(scene: PositionerScene, cell: RedundantCell,
     q_home = np.concatenate([home[:6], q_end[6:]])
     move = _air_move(q_end, q_home, vmax, amax, jmax, dt)
     pieces.append(("return_home", False, move, np.zeros(len(move), dtype=int)))
-    return _assemble(pieces, T_S_T1, (seam_p, seam_t, seam_n, process), tau, q_start, dt, None)
+    return _assemble(pieces, T_S_T1, seam, tau, q_start, dt, None)
 
 
 def _air_move(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, amax: np.ndarray,

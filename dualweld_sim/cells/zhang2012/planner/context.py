@@ -54,11 +54,13 @@ class WeldArc:
 class PassContext:
     """What the steps of ``plan_pass`` need of the scene and the arm.
 
-    dt s; approach_speed m/s (the torch tip's, lowering and lifting); vmax (6,) rad/s (the arms' joint speed limits, the larger per joint); vm12, am12, jm12
-    (12,) rad/s, rad/s^2, rad/s^3 the limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1, T_weld1
-    (4, 4) the torch tip at the [weld] angles and r1's flange at arc 1's start, T_E1_T1 flange
-    -> tip, T_app (n_app, 4, 4) r1's flange from lifted to arc 1's start (``lift_path``, evenly
-    in the path parameter), all in R1; the lifted pose holds the [weld] angles; home1, home2 (6,) rad or
+    dt s; approach_speed m/s (the torch tip's, lowering and lifting); vmax (6,) rad/s (the
+    arms' joint speed limits, the larger per joint); vm12, am12, jm12 (12,) rad/s, rad/s^2,
+    rad/s^3 the limits of a joint-space move of both robots; min_clearance m; lift m; T_R1_T1,
+    T_weld1 (4, 4) the torch tip at the [weld] angles and r1's flange at arc 1's start, T_E1_T1
+    flange -> tip, T_app (n_app, 4, 4) r1's flange from lifted to arc 1's start
+    (``lift_path``, evenly in the path parameter), all in R1; the lifted pose holds the [weld]
+    angles; home1, home2 (6,) rad or
     None as the scene gives them; arcs the weld arcs in the order welded.
     """
 
@@ -207,7 +209,8 @@ def pass_context(scene: Scene, arm: Arm, arm2: Arm | None = None) -> PassContext
     T_app = lift_path(T_R1_T1, arcs[0].T_R1_T1[0] if arcs[0].T_R1_T1 is not None
                       else T_R1_T1, w.lift, scene.T_E1_T1, lift_sigma(w.lift))
     return PassContext(
-        dt=dt, approach_speed=scene.motion.approach_speed, vmax=vmax, vm12=np.concatenate([arm.limits.max_speed * frac,
+        dt=dt, approach_speed=scene.motion.approach_speed, vmax=vmax,
+        vm12=np.concatenate([arm.limits.max_speed * frac,
                                                arm2.limits.max_speed * frac]),
         am12=np.concatenate([amax, amax]),
         jm12=np.concatenate([scene.motion.max_jerk, scene.motion.max_jerk]),
