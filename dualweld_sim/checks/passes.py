@@ -39,7 +39,8 @@ def measured_offsets(pd) -> dict[str, np.ndarray]:
     R_S = _seam_frames(lay, idx)
     d = np.einsum("nji,nj->ni", R_S, tip_u - lay.seam_p[idx])      # tip - seam, in S
     lat = lay.lateral_S[k]
-    d = d - lay.weave[idx][:, None] * lat
+    # the weave planned there: x along the seam's tangent (e_x in S), y across (l_S)
+    d = d - lay.weave[idx][:, 1:2] * lat - lay.weave[idx][:, 0:1] * np.array([1.0, 0.0, 0.0])
     # solve d = a * lat + b * e_z (lat and e_z both normal to the travel direction)
     A = np.stack([lat, np.broadcast_to([0.0, 0.0, 1.0], lat.shape)], axis=-1)   # (K, 3, 2)
     c = np.linalg.solve(np.einsum("nji,njk->nik", A, A),

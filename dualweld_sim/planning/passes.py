@@ -29,8 +29,9 @@ class PassLayout:
     (P, 3) the torch axis in the seam frame; lateral_S (P, 3) the unit direction across the
     groove in the seam frame (``planning.weave.lateral_in_seam_frame``). pass_of (M,) the pass of
     each seam sample; seam_p / seam_t / seam_n (M, 3) the seam itself at that sample (the seam
-    model at the sample's arc length, no offset, no weave) in the work frame; weave (M,) m the
-    weave's lateral offset planned there (0 without a weave).
+    model at the sample's arc length, no offset, no weave) in the work frame; weave (M, 2) m the
+    weave planned there, along the seam's tangent (x) and across the groove (y; 0 without a
+    weave).
     """
 
     names: tuple[str, ...]

@@ -19,8 +19,10 @@ import numpy as np
 from ... import transforms as tf
 from ...errors import InputError
 from ...kinematics.branches import LIMIT_TOL
-from ...planning.weave import (AMPLITUDE_MM, DWELL_S, FREQUENCY_HZ, SHAPES as WEAVE_SHAPES,
-                               WAVELENGTH_MM, WeaveSpec)
+from ...planning.angle_table import ANGLE_DEG as TABLE_ANGLE_DEG, KNOTS as TABLE_KNOTS, \
+    AngleTable
+from ...planning.weave import WeaveSpec
+from ...scenefile.weave import WEAVE_KEYS, read_weave
 from ...scenefile.envelope import Envelope
 from ...scenefile.passes import PASS_KEYS, PassSpec, pass_schedules, read_passes
 from ...scenefile.geometry import (GEOMETRY_SEAM_KEYS, MESH_WORKPIECE_KEYS, GeometrySeamRead,
@@ -50,9 +52,8 @@ TABLES: dict[str, set[str]] = {
                   "grip_diameter_mm"} | MESH_WORKPIECE_KEYS,
     "seam": {"type", "mitre", "alpha_deg", "arcs"}.union(*GEOMETRY_SEAM_KEYS.values()),
     "weld": {"spot_mm", "travel_yaw_deg", "speed_mm_s", "travel_angle_deg", "work_angle_deg",
-             "torch_roll_deg", "ramp_s", "lift_mm"},
-    "weave": {"shape", "amplitude_mm", "wavelength_mm", "frequency_hz", "dwell_left_s",
-              "dwell_centre_s", "dwell_right_s"},
+             "torch_roll_deg", "ramp_s", "lift_mm", "angle_table"},
+    "weave": WEAVE_KEYS,
     "passes": PASS_KEYS,
 }
 _GRIP_KEYS = {"T2_in_u_xyz_mm", "T2_in_u_rpy_deg"}
@@ -96,6 +97,8 @@ class WeldSpec:
     #: the pass's offset of the torch tip from the seam in the seam frame (m): lateral across
     #: the groove (the weave's direction), vertical along the surface normal ([[passes]])
     offset: tuple[float, float] = (0.0, 0.0)
+    #: [weld.angle_table]: work / travel angle along the seam (planning/angle_table.py)
+    angle_table: AngleTable | None = None
 
 
 @dataclass(frozen=True)
@@ -198,7 +201,7 @@ def read(r: SceneReader, env: Envelope) -> ZhangRead:
                                  -BASE_ERROR_MM, BASE_ERROR_MM),
                         r.vector("robots", rb, "T_R1_R2_error_rpy_deg", 3, [0, 0, 0],
                                  -BASE_ERROR_DEG, BASE_ERROR_DEG))
-    passes = read_passes(r, env.schedule, lambda table, d: _weave(r, table, d))
+    passes = read_passes(r, env.schedule, lambda table, d: read_weave(r, table, d))
     _check_passes(r, env.schedule, passes, weld)
     fields = dict(
         env.fields(), robot1=sources[0], robot2=sources[1], T_R1_R2=T12, T_R1_R2_source=src, T_E1_T1=T_E1_T1,
@@ -437,7 +440,8 @@ def _weld(r: SceneReader, arcs: list[int]) -> WeldSpec:
         ramp=r.number("weld", wd, "ramp_s", 1.0, lo=0.0, hi=30.0),
         lift=r.number("weld", wd, "lift_mm", 80.0, lo=1.0, hi=1000.0) * 1e-3,
         arcs=tuple(int(a) for a in arcs),
-        weave=_weave(r),
+        weave=read_weave(r),
+        angle_table=_angle_table(r, wd),
     )
 
 
@@ -448,6 +452,10 @@ def _check_passes(r: SceneReader, schedule, passes: tuple[PassSpec, ...], weld: 
     arcs = weld.arcs
     if not passes:
         return
+    if weld.angle_table is not None:
+        raise r.fail("passes", "[[passes]] with a [weld.angle_table] is not supported yet: "
+                     "give the passes constant angle shifts, or weld the table in one pass",
+                     None)
     for p in passes:  # the shifted angles stay within [weld]'s range
         for key, base, shift in (("work_angle_shift_deg", weld.work_angle, p.work_shift),
                                  ("travel_angle_shift_deg", weld.travel_angle, p.travel_shift)):
@@ -461,30 +469,59 @@ def _check_passes(r: SceneReader, schedule, passes: tuple[PassSpec, ...], weld: 
                          f"the passes (with [[passes]]: {', '.join(known)})", "segment")
 
 
-def _weave(r: SceneReader, table: str = "weave", wv: dict | None = None) -> WeaveSpec | None:
-    """``[weave]`` (planning/weave.py), or the weave table ``wv`` of ``table`` (e.g.
-    ``[passes.weave]``): none without the table."""
-    if wv is None:
-        if "weave" not in r.data:
-            return None
-        wv = r.table("weave")
-    else:
-        r.check_keys(table, wv, TABLES["weave"])
-    shape = r.choice(table, wv, "shape", "zigzag", sorted(WEAVE_SHAPES), "shape")
-    if ("wavelength_mm" in wv) == ("frequency_hz" in wv):
-        raise r.fail(table, "give exactly one of wavelength_mm and frequency_hz",
-                     "wavelength_mm" if "wavelength_mm" in wv else None)
-    return WeaveSpec(
-        shape=shape,
-        amplitude=r.number(table, wv, "amplitude_mm", lo=AMPLITUDE_MM[0],
-                           hi=AMPLITUDE_MM[1]) * 1e-3,
-        wavelength=r.number(table, wv, "wavelength_mm", lo=WAVELENGTH_MM[0],
-                            hi=WAVELENGTH_MM[1]) * 1e-3 if "wavelength_mm" in wv else None,
-        frequency=r.number(table, wv, "frequency_hz", lo=FREQUENCY_HZ[0], hi=FREQUENCY_HZ[1])
-        if "frequency_hz" in wv else None,
-        dwell_left=r.number(table, wv, "dwell_left_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_centre=r.number(table, wv, "dwell_centre_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]),
-        dwell_right=r.number(table, wv, "dwell_right_s", 0.0, lo=DWELL_S[0], hi=DWELL_S[1]))
+#: the keys of [weld.angle_table]
+ANGLE_TABLE_KEYS = {"s_mm", "fraction", "work_angle_deg", "travel_angle_deg", "periodic"}
+
+
+def _knot_list(r: SceneReader, where: str, d: dict, key: str, lo: float, hi: float | None
+               ) -> np.ndarray:
+    """A list of numbers of [weld.angle_table] within lo..hi."""
+    v = d[key]
+    if not isinstance(v, list) or not (TABLE_KNOTS[0] <= len(v) <= TABLE_KNOTS[1]):
+        raise r.fail(where, f"{key} must be a list of {TABLE_KNOTS[0]}-{TABLE_KNOTS[1]} "
+                     f"numbers, got {show(v)}", key)
+    return r.vector(where, d, key, len(v), lo=lo, hi=hi)
+
+
+def _angle_table(r: SceneReader, wd: dict) -> AngleTable | None:
+    """``[weld.angle_table]`` (planning/angle_table.py): knots ``s_mm`` (arc length along the
+    welded seam) or ``fraction`` (of its length), ``work_angle_deg`` and / or
+    ``travel_angle_deg`` (one value per knot; a list not given holds [weld]'s angle),
+    ``periodic`` (a closed loop); none without the table."""
+    if "angle_table" not in wd:
+        return None
+    where = "weld.angle_table"
+    d = wd["angle_table"]
+    if not isinstance(d, dict):
+        raise r.fail("weld", f"angle_table must be a table, got {show(d)}", "angle_table")
+    r.check_keys(where, d, ANGLE_TABLE_KEYS)
+    if ("s_mm" in d) == ("fraction" in d):
+        raise r.fail(where, "give exactly one of s_mm and fraction", "s_mm")
+    if "work_angle_deg" not in d and "travel_angle_deg" not in d:
+        raise r.fail(where, "give work_angle_deg and / or travel_angle_deg", None)
+    by_fraction = "fraction" in d
+    knots = _knot_list(r, where, d, "fraction", 0.0, 1.0) if by_fraction else \
+        _knot_list(r, where, d, "s_mm", 0.0, MAX_SIZE_MM) * 1e-3
+    key = "fraction" if by_fraction else "s_mm"
+    if np.any(np.diff(knots) <= 0.0):
+        raise r.fail(where, f"{key} must increase strictly", key)
+    angles = {}
+    for name in ("work_angle_deg", "travel_angle_deg"):
+        if name in d:
+            if not isinstance(d[name], list) or len(d[name]) != len(knots):
+                raise r.fail(where, f"{name} must give one angle per knot ({len(knots)}), got "
+                             f"{show(d[name])}", name)
+            angles[name] = np.deg2rad(r.vector(where, d, name, len(knots), lo=TABLE_ANGLE_DEG[0],
+                                               hi=TABLE_ANGLE_DEG[1]))
+        else:
+            const = r.number("weld", wd, name, 0.0)
+            angles[name] = np.full(len(knots), np.deg2rad(const))
+    periodic = r.boolean(where, d, "periodic", False)
+    try:
+        return AngleTable(knots, angles["work_angle_deg"], angles["travel_angle_deg"],
+                          by_fraction=by_fraction, periodic=periodic)
+    except ValueError as exc:
+        raise r.fail(where, str(exc), "periodic" if periodic else key) from None
 
 
 # ----------------------------------------------------------------------------- steps of resolve

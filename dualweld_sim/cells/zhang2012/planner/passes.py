@@ -194,7 +194,7 @@ def pass_layout(scene: Scene, scenes: list[Scene], plans: list[Plan]) -> PassLay
             P.append(nominal.p)
             T.append(nominal.t)
             N.append(nominal.n)
-            Y.append(arc.weave if arc.weave is not None else np.zeros(len(arc.frames.s)))
+            Y.append(arc.weave if arc.weave is not None else np.zeros((len(arc.frames.s), 2)))
             pass_of.append(np.full(len(arc.frames.s), k))
     return PassLayout(names=tuple(p.name for p in scene.passes), offsets=np.array(offsets),
                       angles=np.array(angles), axis_S=np.array(axis), lateral_S=np.array(lat),
