@@ -265,3 +265,60 @@ def test_scene_check_of_a_placement_that_cannot_plan_suggests_the_search(tmp_pat
     assert main(["scene", "check", str(src), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert "placement_problem" not in d and d["warnings"] == []
+
+
+# ----------------------------------------------------------------------------- the search's driver
+from dualweld_sim.cells.zhang2012.placement import Candidate, SearchOptions  # noqa: E402
+
+
+class _Box:
+    """A stand-in for placement.Search: the same sampling box and moves, no cell."""
+
+    def __init__(self):
+        from dualweld_sim.cells.zhang2012 import placement
+
+        self.args = SearchOptions(guided=False, flip=False)
+        self.lo, self.hi = np.array([0.5, 0.1, -0.7]), np.array([1.7, 1.5, 0.5])
+        self.closed = False
+        self._p = placement
+
+    def random(self, rng):
+        return self._p.Search.random(self, rng)
+
+    def near(self, c, rng, scale):
+        return self._p.Search.near(self, c, rng, scale)
+
+
+def _fake_score(text, opts_json, cell, cand):
+    """Score = the spot's x (m); 'passes' beyond 1.5 m."""
+    return {"score": cand[0], "stage": "planned", "passes_planned": cand[0] > 1.5}
+
+
+@pytest.mark.parametrize("optimizer", ["random", "tpe"])
+def test_search_driver_is_deterministic_and_stops(optimizer, monkeypatch):
+    """Two batches in flight on 1 or 2 threads ask the same candidates; stop() ends the search
+    after the batch that made it true, with nothing of the batch still in flight kept."""
+    from distributed import Client, LocalCluster
+
+    from dualweld_sim.sweep import search as S
+
+    monkeypatch.setattr(S, "score", _fake_score)
+    fn = S.tpe if optimizer == "tpe" else S.random_refine
+    runs = []
+    for threads in (1, 2):
+        with LocalCluster(n_workers=1, threads_per_worker=threads, processes=False,
+                          dashboard_address=":0") as lc, Client(lc) as c:
+            ev = S._Evaluator(c, "", SearchOptions(), "zhang2012", 24)
+            fn(ev, _Box(), 3, 4, [(1.0, 0.5, 0.0, 0.1, 0.2, 0.0, 0, 0.0, 0.0)])
+            runs.append(list(ev.cands))
+            ev2 = S._Evaluator(c, "", SearchOptions(), "zhang2012", 24,
+                               stop=lambda: any(r["passes_planned"] for r in ev2.res))
+            fn(ev2, _Box(), 3, 4)
+            runs.append(list(ev2.cands))
+    assert runs[0] == runs[2] and runs[1] == runs[3] and len(runs[0]) == 24
+    assert runs[0][0] == (1.0, 0.5, 0.0, 0.1, 0.2, 0.0, 0, 0.0, 0.0)   # the scene's first
+    # the stopped search: the batches up to the first with a pass, none after
+    n = len(ev2.cands)
+    assert 4 <= n < 24 and n % 4 == 0 and not ev2.pending
+    assert any(r["passes_planned"] for r in ev2.res[n - 4:]) and \
+        not any(r["passes_planned"] for r in ev2.res[:n - 4])

@@ -100,9 +100,6 @@ def _options(spec: SweepSpec, mod, base_data: dict) -> tuple[Any, dict]:
         raise InputError(f"{spec.path.name}: [search] batch >= 1 and verify >= 0")
     if "guided" not in opts and scenetoml.get(base_data, "workpiece.type") == "bent_pipe":
         opts["guided"] = False   # the mitre's 150 deg outside angle: see docs/zhang2012.md
-    # scored without r1's out-of-the-way moves (slow where nothing clears): a candidate that
-    # passes is planned the same either way, and its full run plans with them
-    opts.setdefault("retreats", False)
     try:
         return mod.SearchOptions(**opts), own
     except TypeError as exc:
@@ -451,8 +448,9 @@ def run_search(spec: SweepSpec, out: Path, scheduler: str | None, workers: int |
              f"{len(ev.cands)} of {spec.cases} candidates"
              + (f" (stopped at a verified pass after {state['verified_s']:.0f} s)"
                 if len(ev.cands) < spec.cases and best is not None else ""),
-             f"- {n_pass} pass the planned checks; first after {ev.first_pass_s or float('nan'):.0f}"
-             f" s; search {t_search:.0f} s, with the full runs {t_total:.0f} s on {nw} workers",
+             f"- {n_pass} pass the planned checks; the first after "
+             f"{ev.first_pass_s or float('nan'):.0f} s; search (with its full runs) "
+             f"{t_search:.0f} s, in all {t_total:.0f} s on {nw} worker{'s' if nw != 1 else ''}",
              f"- verified by full runs: {len(verified)}, passed "
              f"{sum(1 for v in verified.values() if v.get('report', {}).get('passed'))}"]
     if best is not None:

@@ -10,7 +10,7 @@ with how far it got (r2: the share of seam samples reached; the planner: the sha
 welding time planned before it stopped); a planned pass scores its smallest clearance (capped
 at 30 mm) plus a tenth of the robots' own clearances, minus penalties for speed or acceleration
 ratios above 1. ``SearchOptions.retreats = False`` plans without r1's out-of-the-way moves
-(quicker where nothing clears; a candidate that passes is planned the same either way).
+(quicker where nothing clears, but it loses the placements that pass only with one).
 :func:`candidate_values` gives a candidate as the scene keys to write (rounded to 0.01 mm / deg,
 what is verified). Units: m and rad inside; mm and deg only in the scene keys.
 """
@@ -62,7 +62,7 @@ class SearchOptions:
     every: int = 4
     clearance_reserve_mm: float = 1.0
     #: plan with r1's out-of-the-way moves (the planner's last resort, slow to probe when
-    #: nothing clears); without them a candidate that passes is planned the same either way
+    #: nothing clears; without them the placements that need one are lost)
     retreats: bool = True
 
 

@@ -65,7 +65,7 @@ def plan_pass(scene: Scene, arm: Arm,
     sample, ``choose_tracks``), then by speed, joint motion and joint-limit margin. Only if no
     combination's moves all clear with r1 lifted, a move may be made with r1 out of the way
     (``r1_retreat_<tag>``, the move, ``r1_return_<tag>``; see ``RETREAT_TURNS_DEG``).
-    ``retreats=False`` leaves that last resort out (the placement search's quick scoring): a
+    ``retreats=False`` leaves that last resort out (an option of the placement search): a
     plan whose plain moves all clear is the same either way.
     """
     arm2 = arm if arm2 is None else arm2
