@@ -120,7 +120,7 @@ class ZhangCell:
     def placement_problem(self, task: ZhangScene) -> str | None:
         """Why the scene's placement cannot plan, by kinematics alone (``scene check``), or
         None."""
-        from .placement import placement_problem
+        from .feasibility import placement_problem
 
         return placement_problem(task)
 
