@@ -320,6 +320,9 @@ def test_seam3_fails_at_its_first_bad_sample_and_still_reports(tmp_path, capsys)
     f = rep["failure"]
     assert (f["segment"], f["cause"], f["robot"]) == ("weld_arc1", "branch_jump", "r2")
     assert 5.0 < f["time_s"] < 20.0 and f"FAILED at {f['time_s']:.2f} s" in so
+    # the sweep command that would search a placement for it
+    assert f"hint: search a placement for it: dualweld sweep --search {scene_file} --out " \
+        "search_seam3_at_seam2_placement\n" in so
     assert "s = " in f["detail"] and " mm" in f["detail"]      # the place along the seam
     assert (out / "model.xml").stat().st_size > 10_000
     # the weld as tracked up to the failing sample, and its plots (weld time, as the failure's)
