@@ -14,6 +14,14 @@ def placement_problem(sc) -> str | None:
     first steps without the clearance probe: no model, no simulation): the torch robot cannot
     hold the torch at the spot, or the part robot has no continuous track of some arc. One
     line, or None when both are fine (a run can still fail on clearance or speed)."""
+    if getattr(sc, "passes", ()):  # [[passes]]: each pass's own scene, in order
+        from .passes import pass_scene
+
+        for p in sc.passes:
+            why = placement_problem(pass_scene(sc, p))
+            if why is not None:
+                return f"pass {p.name}: {why}"
+        return None
     arm, arm2 = sc.arms
     ctx = pass_context(sc, arm, arm2)
     r1 = choose_r1_branch(ctx, arm, None, arm2)
