@@ -283,3 +283,22 @@ def test_the_budget_counts_every_pass_at_its_speed(multi, tmp_path):
     d2 = budget.weld_duration(sc)[0]               # the root at 40, the fill at 30 mm/s
     ramps = 2 * sc.weld.ramp + 10.0
     assert d2 == pytest.approx(d1 + (d1 - ramps) * 40.0 / 30.0 + ramps, rel=1e-12)
+
+
+def test_program_check_of_a_multipass_run_uses_each_pass_torch_angles(tmp_path):
+    """The RAPID program of a root + fill run, read back and re-simulated: the torch angle is
+    checked against each pass's own (shifted) angles (plan.json's per-row axis), so the fill's
+    3 deg work and -2 deg travel shift is no deviation; seam and downhand within the issue's
+    0.05 mm / 0.1 deg. (The woven fill needs many targets; their count is not asserted.)"""
+    from dualweld_sim import pipeline
+    from dualweld_sim.program.check import check_program
+
+    sc = _load(tmp_path, PASSES.replace('shape = "sine"', 'shape = "zigzag"'))
+    res = pipeline.run(sc, tmp_path / "out", video=False, plots=False, html=False,
+                       progress=False)
+    assert res.report["passed"], res.report["failed_checks"]
+    (r,) = check_program(tmp_path / "out" / "program")
+    m = r.metrics
+    assert m["max_torch_angle_deviation_deg"] <= 0.1
+    assert m["max_seam_deviation_mm"] <= 0.05 and m["max_downhand_deviation_deg"] <= 0.1
+    assert m["collisions"] == []

@@ -102,6 +102,8 @@ def plan_info(scene: Any, cell: str, plan: Any, joints: Any) -> dict:
     }
     if getattr(plan, "seam_T_S_T1", None) is not None:  # an angle table: the axis per seam row
         info["seam_torch_axis_S"] = np.asarray(plan.seam_T_S_T1)[:, :3, 2].tolist()
+    elif getattr(plan, "passes", None) is not None:  # [[passes]]: each pass's own axis
+        info["seam_torch_axis_S"] = plan.passes.seam_axis(np.arange(len(plan.seam_p))).tolist()
     info.update(cells.run_info(cell, scene))
     info["export"] = {"dialects": list(ex.dialects) if ex.dialects is not None
                       else info["default_dialects"],
