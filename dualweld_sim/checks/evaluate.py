@@ -60,7 +60,7 @@ def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarr
     t_world = np.einsum("nij,nj->ni", R_u, pd.seam_t[idx])
     y_world = np.cross(n_world, t_world)
     R_S = np.stack([t_world, y_world, n_world], axis=-1)
-    if pd.passes is not None:  # each pass's own torch angles
+    if getattr(pd, "passes", None) is not None:  # each pass's own torch angles
         axis_des = np.einsum("nij,nj->ni", R_S, pd.passes.seam_axis(idx))
     elif getattr(pd, "seam_T_S_T1", None) is not None:  # an angle table's, per seam sample
         axis_des = np.einsum("nij,nj->ni", R_S, pd.seam_T_S_T1[idx][:, :3, 2])
