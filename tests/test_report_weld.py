@@ -114,3 +114,16 @@ def test_remedies_of_speed_and_plan_failures_and_none_when_passed():
             "detail": "out of reach"}
     got = remedies(_report(failure=fail), "a.toml", cells.get("zhang2012").remedy_hints)
     assert "place_seam.py a.toml" in got[0] and "approach" in got[0]
+
+
+def test_report_md_writes_a_check_whose_value_is_not_finite(tmp_path):
+    """report.json keeps inf / NaN as strings; report.md must still be written (a weave whose
+    wavelength could not be measured once made the whole run an internal error)."""
+    from dualweld_sim.report.summary import report_markdown
+
+    rep = {"scene": "s", "passed": False, "failed_checks": ["weave_wavelength"],
+           "checks": [{"name": "weave_wavelength", "passed": False, "value": "inf",
+                       "limit": 0.02, "unit": "ratio", "worst_time_s": 1.5, "detail": "d"}],
+           "metrics": {}}
+    text = report_markdown(rep, {})
+    assert "| weave_wavelength | **FAIL** | inf | 0.02 | ratio | 1.50 | d |" in text

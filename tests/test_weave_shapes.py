@@ -201,3 +201,21 @@ def test_the_positioner_cell_weaves_the_same_table():
     w = sc.weave.at_speed(float(np.linalg.norm(helix.velocity(0.0))))
     x, y = w.offsets(process["seam_s"])
     assert np.allclose(xy, np.stack([x, y], -1), atol=0) and np.abs(y).max() == 2e-3
+
+
+@pytest.mark.parametrize("shape", ["zigzag", "sine", "triangle", "circle"])
+def test_wavelength_measured_without_dwells_where_the_edge_falls_between_samples(shape):
+    """No dwell: a triangle's (or zigzag's) vertex is hit only between samples, so the sampled
+    peak stays below the set amplitude; the wavelength is still measured (within 0.1%) from the
+    crossings of half the amplitude, at the steady speed."""
+    from dualweld_sim.checks.process import WeaveTrace, measure_weave
+    from dualweld_sim.planning.weave import WeaveSpec
+
+    v, dt, L, A = 0.016, 0.01, 0.012, 0.002
+    t = np.arange(0.0, 6.0, dt)
+    s = v * t
+    x, y = WeaveSpec(shape=shape, amplitude=A, wavelength=L, frequency=None).at_speed(v).offsets(s)
+    tr = WeaveTrace(1, t, s, y, np.zeros_like(y), x)
+    m = measure_weave(tr, A, 1e-6)
+    assert abs(m.wavelength - L) / L < 1e-3, (shape, m.wavelength)
+    assert m.amplitude <= A + 1e-12

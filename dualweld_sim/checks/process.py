@@ -118,8 +118,8 @@ def weave_traces(geo, pd) -> list[WeaveTrace]:
 
 @dataclass(frozen=True)
 class WeaveMeasure:
-    """What one arc's trace measures (m, s): amplitude, mean wavelength (spacing of the left
-    edge's arrivals), the dwell times at the left edge, the right edge and the centre (each
+    """What one arc's trace measures (m, s): amplitude, mean wavelength (spacing of the upward
+    crossings of half the amplitude), the dwell times at the left edge, the right edge and the centre (each
     (P,) s, in the constant-speed stretch) and the weave as planned (``weave.Weave``)."""
 
     amplitude: float
@@ -162,8 +162,16 @@ def measure_weave(tr: WeaveTrace, amplitude: float, band: float,
     right = y < -amplitude + band
     centre = np.abs(y) < band
     e_edge, e_centre = sweep_band
-    # the left edge's arrivals: their spacing in arc length is the wavelength
-    arrivals = [s[i] for i, _ in _runs(left)]
+    # the wavelength: the spacing in arc length of the tip's upward crossings of y = A/2 (once
+    # a period for every shape; the edges themselves may fall between samples, e.g. a
+    # triangle's vertex without a dwell), interpolated between samples; in the steady stretch
+    # when it holds three of them
+    up = np.flatnonzero((y[:-1] < 0.5 * A) & (y[1:] >= 0.5 * A))
+    f = (0.5 * A - y[up]) / np.maximum(y[up + 1] - y[up], 1e-300)
+    arrivals = s[up] + f * (s[up + 1] - s[up])
+    in_steady = steady[up] & steady[up + 1]
+    if np.count_nonzero(in_steady) > 2:
+        arrivals = arrivals[in_steady]
     L = float(np.mean(np.diff(arrivals))) if len(arrivals) > 2 else float("nan")
     return WeaveMeasure(A, L, dwells(left, e_edge), dwells(right, e_edge),
                         dwells(centre, e_centre))
@@ -224,8 +232,8 @@ def weave_checks(pd) -> tuple[list[Check], dict, list[WeaveTrace]]:
                         ta, f"simulated tip in the seam frame, |measured / {spec.amplitude * 1e3:g}"
                         f" mm - 1|"))
     checks.append(Check("weave_wavelength", bool(el <= WEAVE_REL_TOL), el, WEAVE_REL_TOL,
-                        "ratio", tl, "simulated tip in the seam frame, spacing of the left edge's "
-                        "arrivals against the scene's wavelength"))
+                        "ratio", tl, "simulated tip in the seam frame, spacing of its upward "
+                        "crossings of half the amplitude against the scene's wavelength"))
     checks.append(Check("weave_dwell", bool(ed <= dt * (1 + 1e-9)), ed, dt, "s", td,
                         f"simulated tip at the edges / centre: worst |measured - set| dwell"
                         f"{f' ({which})' if which else ''}, within one sample"))

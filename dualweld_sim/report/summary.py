@@ -48,6 +48,12 @@ def report_json(report: dict) -> str:
     return json.dumps(report, indent=2, sort_keys=False) + "\n"
 
 
+def _g(v) -> str:
+    """A check's value or limit for the table: 6 significant digits, or as stored when it is
+    not a finite number (report.json keeps inf and NaN as strings)."""
+    return f"{v:.6g}" if isinstance(v, (int, float)) else str(v)
+
+
 def report_markdown(report: dict, run_info: dict[str, str] | None = None) -> str:
     """A human-readable summary of report.json."""
     ok = "PASSED" if report["passed"] else "FAILED"
@@ -66,7 +72,7 @@ def report_markdown(report: dict, run_info: dict[str, str] | None = None) -> str
     for c in report["checks"]:
         t = "" if c["worst_time_s"] is None else f"{c['worst_time_s']:.2f}"
         lines.append(f"| {c['name']} | {'pass' if c['passed'] else '**FAIL**'} | "
-                     f"{c['value']:.6g} | {c['limit']:.6g} | {c['unit']} | {t} | "
+                     f"{_g(c['value'])} | {_g(c['limit'])} | {c['unit']} | {t} | "
                      f"{c['detail']} |")
     lines += passes_markdown(report)
     lines += ["", "## Metrics", ""]

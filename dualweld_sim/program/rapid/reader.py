@@ -349,7 +349,7 @@ class _Task:
 
 
 #: weave_shape numbers of RobotWare Arc weavedata
-_WEAVE_SHAPES = {1: "zigzag", 2: "v", 3: "triangular", 4: "circular"}
+_WEAVE_SHAPES = {1: "zigzag", 2: "v", 3: "triangle", 4: "circle"}  # the scene's names
 
 
 def _nums(v: Any, n: int, what: str, where: str) -> list[float]:

@@ -87,7 +87,7 @@ def _header(desc: ProgramDescription, what: str) -> list[str]:
 #: ABB weave_shape of the scene's [weave] shapes (RobotWare Arc: 0 none, 1 zigzag, 2 V, 3
 #: triangular, 4 circular). ABB has no sine sweep: it is written as zigzag, which ``program
 #: check`` reports as a weave mismatch.
-WEAVE_SHAPE = {"zigzag": 1, "sine": 1}
+WEAVE_SHAPE = {"zigzag": 1, "sine": 1, "triangle": 3, "circle": 4}
 
 
 def _arcdata(a) -> str:
@@ -151,7 +151,7 @@ class _Process:
                 continue
             out.append(f"  ! {name}: the scene's [weave]; not switched on (no \\Weave): the "
                        "targets follow the planned, woven torch path")
-            if w["shape"] not in ("zigzag",):
+            if w["shape"] == "sine":
                 out.append(f"  ! {name}: the scene's {w['shape']} sweep has no ABB weave shape; "
                            "written as zigzag")
             out.append(f"  PERS weavedata {name} := [{WEAVE_SHAPE[w['shape']]},0,"
