@@ -387,6 +387,17 @@ def test_weld_speed_at_each_sample():
     np.testing.assert_allclose(v[a], 0.016, rtol=1e-6)
     np.testing.assert_allclose(v[b], 0.008, rtol=1e-6)
     assert np.all(v[w < 0] == 0.0)
+    # woven (a zigzag of 2 mm across, 4 mm wavelength): the speed is the centre line's
+    # (Plan.seam_s, restarting at each arc), not the woven point's
+    y = np.r_[0.002 * np.sin(2 * np.pi * s1 / 0.004), 0.002 * np.sin(2 * np.pi * s2 / 0.004)]
+    woven = SimpleNamespace(weld_index=w, seam_p=p + np.c_[0 * y, y, 0 * y],
+                            seam_time=np.r_[t[a], t[b]], seam_s=np.r_[s1, s2])
+    v = weld_speed_at(woven)
+    np.testing.assert_allclose(v[a], 0.016, rtol=1e-6)
+    np.testing.assert_allclose(v[b], 0.008, rtol=1e-6)
+    plain = weld_speed_at(SimpleNamespace(weld_index=w, seam_p=woven.seam_p,
+                                          seam_time=woven.seam_time))
+    assert plain[a].max() > 0.03   # the woven point moves much faster than the travel
 
 
 PROJECT_XML = """

@@ -27,15 +27,22 @@ def plot_plan_joints(plan: Plan, joints, plots_dir: Path, title: str = "planned"
 
 def weld_speed_at(plan: Plan) -> np.ndarray:
     """(N,) travel speed along the seam (m/s) at each sample of the plan: the step from its
-    seam sample to the next (the previous one at a piece's end); 0 when not welding."""
+    seam sample to the next (the previous one at a piece's end), along the seam's centre line
+    when the plan weaves (``Plan.seam_s``); 0 when not welding."""
     w = plan.weld_index
     p, ts = np.asarray(plan.seam_p, dtype=float), np.asarray(plan.seam_time, dtype=float)
     v = np.zeros(len(w))
     if len(p) < 2:
         return v
     dts = np.diff(ts)
-    step = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.maximum(dts, 1e-12)
-    jump = dts > 5.0 * np.median(dts)  # the next seam sample is on another piece
+    s_c = getattr(plan, "seam_s", None)
+    if s_c is not None:  # a weave: the travel along the seam's centre line, not the woven tip's
+        ds = np.diff(np.asarray(s_c, dtype=float))
+        step = np.abs(ds) / np.maximum(dts, 1e-12)
+        jump = (dts > 5.0 * np.median(dts)) | (ds < 0.0)  # the next arc starts again at s = 0
+    else:
+        step = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.maximum(dts, 1e-12)
+        jump = dts > 5.0 * np.median(dts)  # the next seam sample is on another piece
     seg = np.empty(len(p))
     seg[:-1] = np.where(jump, np.r_[step[:1], step[:-1]], step)  # at a jump: the step before
     seg[-1] = step[-1]
