@@ -133,7 +133,8 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
 
                 plot_plan_joints(plan, joints, stage.path("plots"),
                                  title=f"planned up to the failure at {f.time:.2f} s")
-            if model is not None and (scene.output.html if choice.html is None else choice.html):
+            if model is not None and len(plan.t) >= 3 and \
+                    (scene.output.html if choice.html is None else choice.html):
                 _failed_plan_page(stage.path("pass.html"), scene, spec, model, plan, joints,
                                   checks, report)
         write_report(stage.stage, report, {"scene file": scene.path.name})
@@ -146,8 +147,9 @@ def write_failed_plan(scene: Any, spec: mujoco.MjSpec, plan: Plan, joints, out_d
 def _failed_plan_page(path: Path, scene: Any, spec: mujoco.MjSpec, model: mujoco.MjModel,
                       plan: Plan, joints, checks: list, report: dict) -> None:
     """pass.html of a failed plan: the joints planned up to the failure, shown kinematically
-    (nothing was simulated: the page's qpos are the planned joints on the model's qpos0), with
-    the clearance of the planned samples and the reach check red at the failure's time."""
+    (nothing was simulated: the page's qpos are the planned joints on the model's qpos0), the
+    reach check red from the failure's time on. Needs 3 samples (the page's per-sample checks
+    take second differences); a plan that stopped at its first sample gets no page."""
     from .checks.evaluate import PassData
     from .checks.geometry import evaluate_samples
     from .sim.simulate import joint_qpos_index
