@@ -94,7 +94,7 @@ def test_remedy_of_a_collision_in_the_start_pose_is_the_placement_search():
     hints = cells.get("zhang2012").remedy_hints
     got = remedies(rep, "scenes/big_pipe.toml", hints)
     assert "start pose" in got[0]
-    assert "python scripts/place_seam.py scenes/big_pipe.toml" in got[0]
+    assert "dualweld sweep --search scenes/big_pipe.toml --out placement_search" in got[0]
 
 
 def test_remedy_of_the_torch_on_the_positioner_table_names_the_key():
@@ -113,7 +113,7 @@ def test_remedies_of_speed_and_plan_failures_and_none_when_passed():
     fail = {"time_s": 0.0, "segment": "approach", "cause": "reach", "robot": "r1",
             "detail": "out of reach"}
     got = remedies(_report(failure=fail), "a.toml", cells.get("zhang2012").remedy_hints)
-    assert "place_seam.py a.toml" in got[0] and "approach" in got[0]
+    assert "dualweld sweep --search a.toml" in got[0] and "approach" in got[0]
 
 
 def test_report_md_writes_a_check_whose_value_is_not_finite(tmp_path):

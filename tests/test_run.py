@@ -119,7 +119,7 @@ def test_r2_too_close_fails_with_exit_1_and_names_the_geoms(tmp_path, capsys):
     assert "FAILED" in cap.out
     # the likely remedy (a collision in the start pose: search a placement), named in the
     # report and on stderr with the command to run
-    assert "start pose" in rep["remedies"][0] and "scripts/place_seam.py" in rep["remedies"][0]
+    assert "start pose" in rep["remedies"][0] and "dualweld sweep --search" in rep["remedies"][0]
     assert "likely remedy: " + rep["remedies"][0] in cap.err
     # and the sweep command that searches a placement for it
     scene_file = HERE / "scenes" / "r2_too_close.toml"

@@ -27,9 +27,9 @@ class ZhangCell:
     tables: Mapping[str, set[str]] = scene_tables.TABLES
     #: what report.remedy names for a failure (``{scene}``: the scene file)
     remedy_hints: Mapping[str, str] = {
-        "placement": "search a placement of the part with `MUJOCO_GL=egl python "
-                     "scripts/place_seam.py {scene} --budget 150 --verify 3` and paste the "
-                     "[weld] and [workpiece] lines it prints into the scene",
+        "placement": "search a placement of the part with `MUJOCO_GL=egl dualweld sweep "
+                     "--search {scene} --out placement_search`: its best.toml is the scene "
+                     "with the best placement verified by a full run",
         "floor": "raise the welding spot ([weld] spot_mm, z) or the robots ([robots] "
                  "floor_z_mm lower)",
     }
