@@ -258,6 +258,18 @@ class DHChain:
         F = np.asarray(self.T_flange, dtype=float)
         return None if np.array_equal(F, np.eye(4)) else F
 
+    def dh_pose(self, T: np.ndarray) -> np.ndarray:
+        """A flange pose T (..., 4, 4) in the chain's base frame as the last DH frame in the
+        first one: T_base and T_flange taken off (each skipped when it is the identity, so the
+        result is then T itself, exactly); what the closed-form solvers work on."""
+        T = np.asarray(T, dtype=float)
+        eye = np.eye(4)
+        if not np.array_equal(self.T_base, eye):
+            T = np.linalg.inv(self.T_base) @ T
+        if not np.array_equal(self.T_flange, eye):
+            T = T @ np.linalg.inv(self.T_flange)
+        return T
+
     def frames(self, q: np.ndarray) -> np.ndarray:
         """Pose of every DH frame 1..n in the base frame: (..., n, 4, 4)."""
         lead, cols = self._columns(q, every=True, raw=True)

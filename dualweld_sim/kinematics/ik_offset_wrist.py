@@ -70,12 +70,7 @@ def ik_all(chain: DHChain, T: np.ndarray, free_ref: np.ndarray | float = 0.0
     value, rad) and the planar arm takes the rest of the rotation.
     """
     T = np.asarray(T, dtype=float)
-    eye = np.eye(4)
-    Tdh = T
-    if not np.array_equal(chain.T_base, eye):
-        Tdh = np.linalg.inv(chain.T_base) @ Tdh
-    if not np.array_equal(chain.T_flange, eye):
-        Tdh = Tdh @ np.linalg.inv(chain.T_flange)
+    Tdh = chain.dh_pose(T)
     r = chain.rows
     sig = 1.0 if r[1].alpha > 0 else -1.0
     tau4 = 1.0 if r[4].alpha > 0 else -1.0

@@ -50,12 +50,7 @@ def ik_all(chain: DHChain, T: np.ndarray, theta4_ref: np.ndarray | float = 0.0
     and offsets of the rows are applied: q_i = sign_i (theta_i - offset_i).
     """
     T = np.asarray(T, dtype=float)
-    eye = np.eye(4)
-    Tdh = T
-    if not np.array_equal(chain.T_base, eye):
-        Tdh = np.linalg.inv(chain.T_base) @ Tdh
-    if not np.array_equal(chain.T_flange, eye):
-        Tdh = Tdh @ np.linalg.inv(chain.T_flange)
+    Tdh = chain.dh_pose(T)
     rows = chain.rows
     a1, a2, a3 = rows[1].a, rows[2].a, rows[3].a
     d1, D, d4, d6 = rows[0].d, rows[1].d + rows[2].d, rows[3].d, rows[5].d
