@@ -150,7 +150,7 @@ def _failed_plan_page(path: Path, scene: Any, spec: mujoco.MjSpec, model: mujoco
     (nothing was simulated: the page's qpos are the planned joints on the model's qpos0), the
     reach check red from the failure's time on. Needs 3 samples (the page's per-sample checks
     take second differences); a plan that stopped at its first sample gets no page."""
-    from .checks.evaluate import PassData
+    from .checks.evaluate import pass_data
     from .checks.geometry import evaluate_samples
     from .sim.simulate import joint_qpos_index
     from .view import write_pass_html
@@ -159,10 +159,7 @@ def _failed_plan_page(path: Path, scene: Any, spec: mujoco.MjSpec, model: mujoco
     qpos = np.tile(model.qpos0, (len(plan.t), 1))
     qpos[:, qidx] = plan.q
     geo = evaluate_samples(model, qidx, plan.q)
-    pd = PassData(t=plan.t, q_plan=plan.q, q_sim=plan.q, geo_plan=geo, geo_sim=geo,
-                  weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
-                  seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
-                  upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel)
+    pd = pass_data(plan, joints, plan.q, geo, geo)
     rec = RunRecord(scene=scene, kind=None, spec=spec, model=model, joints=joints, plan=plan,
                     q_sim=plan.q, qpos_sim=qpos, pd=pd, checks=checks, report=report,
                     analysis=None)

@@ -15,12 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numpy as np
 
 from . import cells
-from .checks.evaluate import PassData, evaluate
+from .checks.evaluate import evaluate, pass_data
 from .planning.cycle import cycle_time, schedule_report
-from .planning.plan import Plan
 from .outputs import OutputChoice, RunRecord, write_failed_plan, write_run
 from .report.remedy import remedies, scene_arg
 from .report.summary import build_report
@@ -54,19 +52,6 @@ def build_cell_model(scene: Any) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
     """The MuJoCo model of the scene's cell: (spec, compiled model)."""
     cm = cells.get(scene.cell).build_model(scene)
     return cm.spec, cm.model
-
-
-def pass_data(plan: Plan, joints: cells.JointSet, q_sim: np.ndarray, geo_plan, geo_sim
-              ) -> PassData:
-    """What the checks read of a planned and simulated pass."""
-    return PassData(t=plan.t, q_plan=plan.q, q_sim=q_sim, geo_plan=geo_plan, geo_sim=geo_sim,
-                    weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
-                    seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
-                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel,
-                    passes=plan.passes,
-                    seam_T_S_T1=plan.seam_T_S_T1, seam_table_angles=plan.seam_table_angles,
-                    seam_weave=plan.seam_weave, seam_lateral=plan.seam_lateral,
-                    seam_s=plan.seam_s, weave=plan.weave, names=tuple(joints.names))
 
 
 def run(scene: Any, out_dir: Path, video: bool | None = None, junit: Path | None = None,

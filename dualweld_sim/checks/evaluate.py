@@ -45,6 +45,20 @@ class PassData:
     names: tuple[str, ...] = ()
 
 
+def pass_data(plan, joints, q_sim: np.ndarray, geo_plan: SampleGeometry,
+              geo_sim: SampleGeometry) -> PassData:
+    """What the checks read of a planned (``planning.plan.Plan``) and simulated pass
+    (simulated joints q_sim (N, n) rad), with the cell's ``cells.JointSet`` limits."""
+    return PassData(t=plan.t, q_plan=plan.q, q_sim=q_sim, geo_plan=geo_plan, geo_sim=geo_sim,
+                    weld_index=plan.weld_index, seam_p=plan.seam_p, seam_t=plan.seam_t,
+                    seam_n=plan.seam_n, T_S_T1=plan.T_S_T1, lower=joints.lower,
+                    upper=joints.upper, vmax=joints.max_speed, amax=joints.max_accel,
+                    passes=plan.passes,
+                    seam_T_S_T1=plan.seam_T_S_T1, seam_table_angles=plan.seam_table_angles,
+                    seam_weave=plan.seam_weave, seam_lateral=plan.seam_lateral,
+                    seam_s=plan.seam_s, weave=plan.weave, names=tuple(joints.names))
+
+
 def seam_errors(geo: SampleGeometry, pd: PassData) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                             np.ndarray]:
     """At welding samples: times, tip-to-seam distance (m), downhand and torch-axis angles (rad)."""
